@@ -1,0 +1,393 @@
+"""Build an object's assets from a mesh: reference surface, visual mesh, convex collision hulls.
+
+Pipeline (DESIGN.md §4), every step deterministic for a given input and ``seed``:
+
+1. load the mesh (OBJ/STL/PLY/OFF), reject missing/broken/empty files (ValueError);
+2. repair it watertight with pymeshfix when it is not (keeps the largest component);
+3. rescale (bundled bunny: longest bounding-box side 0.156 m, the original scan) or keep the
+   mesh's own metres; translate the **volume centroid** to the object-frame origin; +z is up
+   (the pymeshfix bunny already stands on the xy-plane, ears along +z, so no rotation);
+   vertices are rounded to 1 µm so the OBJ files round-trip exactly;
+4. decimate (fast-simplification, fixed aggression) into the reference surface (the "true
+   surface", ``env.unwrapped.object_mesh``) and a coarser visual mesh;
+5. convex-decompose the reference with CoACD (MuJoCo collides meshes as convex hulls),
+   measure how far probe-like contacts on the hulls lie from the reference, and write
+   ``reference.obj``, ``visual.obj``, ``collision_NNN.obj`` and ``meta.json``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib.metadata
+import importlib.resources
+import json
+import logging
+import os
+import pathlib
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+
+import numpy as np
+import trimesh
+from scipy.spatial.distance import pdist
+
+from envs.objects import load_mesh
+
+logger = logging.getLogger(__name__)
+
+PIPELINE_VERSION = 1  #: bumped when the output changes (part of the cache key)
+#: Longest bounding-box side of the original Stanford bunny scan (m); the bundled bunny is
+#: built with this ``target_size`` and the other defaults of ``build_object_assets``.
+BUNNY_SIZE = 0.156
+#: The workspace is the cube [-WORKSPACE_HALF, WORKSPACE_HALF]^3 (m), DESIGN.md §2.
+WORKSPACE_HALF = 0.5
+#: Free space kept between the object's bounding sphere and the workspace faces (m).
+WORKSPACE_MARGIN = 0.1
+#: Smallest accepted longest side (m): below it 5 mm contact noise swamps the shape.
+MIN_SIZE = 0.01
+#: fast-simplification aggression (0 slow/good .. 10 fast/bad); fixed for reproducibility.
+DECIMATION_AGGRESSION = 3
+#: Vertex coordinates are rounded to this many decimals of a metre (1 µm) before writing.
+DIGITS = 6
+#: Smallest hull volume kept (m^3, 0.1 mm^3); CoACD can return flat slivers.
+MIN_HULL_VOLUME = 1e-10
+#: Probe-like rays cast for the contact-to-surface statistics.
+STATS_RAYS = 20000
+
+
+def bunny_source_path() -> pathlib.Path:
+    """Path of the Stanford bunny scan shipped by pymeshfix (without importing pyvista)."""
+    return pathlib.Path(
+        str(importlib.resources.files("pymeshfix") / "examples" / "StanfordBunny.ply")
+    )
+
+
+@contextlib.contextmanager
+def _native_output_to_log(what: str) -> Iterator[None]:
+    """Redirect C-level stdout/stderr (pymeshfix, CoACD print there) into the debug log."""
+    sys.stdout.flush()
+    sys.stderr.flush()  # Python-level text written before stays where it belongs
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        saved = [os.dup(1), os.dup(2)]
+        try:
+            os.dup2(sink.fileno(), 1)
+            os.dup2(sink.fileno(), 2)
+            yield
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+            sink.seek(0)
+            text = sink.read().decode(errors="replace").strip()
+            if text:
+                logger.debug("%s output: %s", what, text)
+
+
+def repair_watertight(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Return a watertight copy of ``mesh`` (pymeshfix; keeps the largest component).
+
+    Raises ValueError if pymeshfix cannot produce a closed surface.
+    """
+    import pymeshfix
+
+    vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
+    with _native_output_to_log("pymeshfix"):
+        v, f = pymeshfix.clean_from_arrays(vertices, faces)
+    repaired = trimesh.Trimesh(v, f, process=True)
+    if len(repaired.faces) == 0 or not repaired.is_watertight or repaired.volume <= 0.0:
+        raise ValueError(
+            f"pymeshfix could not repair the mesh ({len(mesh.faces)} faces) into a watertight "
+            "surface with positive volume; expected a closed (or nearly closed) surface"
+        )
+    return repaired
+
+
+def normalize(mesh: trimesh.Trimesh, target_size: float | None) -> tuple[trimesh.Trimesh, float]:
+    """Scale so the longest bounding-box side is ``target_size`` (m; None keeps the scale) and
+    translate the volume centroid to the origin; vertices rounded to 1 µm.
+
+    Returns (mesh in the object frame, scale factor applied). Raises ValueError when the
+    result does not fit the workspace (bounding sphere radius <= 0.5 - 0.1 m) or is < 1 cm.
+    """
+    if target_size is not None and not (np.isfinite(target_size) and target_size > 0.0):
+        raise ValueError(f"target_size={target_size!r}: expected a positive size in metres or None")
+    scale = 1.0 if target_size is None else float(target_size) / float(mesh.extents.max())
+    out = mesh.copy()
+    out.apply_scale(scale)
+    out.apply_translation(-out.center_mass)
+    out = trimesh.Trimesh(np.round(out.vertices, DIGITS), out.faces, process=True)
+    radius = float(np.linalg.norm(out.vertices, axis=1).max())
+    limit = WORKSPACE_HALF - WORKSPACE_MARGIN
+    size = float(out.extents.max())
+    if radius > limit:
+        raise ValueError(
+            f"object reaches {radius:.4g} m from its centroid (extents "
+            f"{np.round(out.extents, 4).tolist()} m); expected at most {limit} m to fit the "
+            f"workspace [-0.5, 0.5]^3 m with a {WORKSPACE_MARGIN} m margin: are the mesh units "
+            "metres? pass target_size / --size"
+        )
+    if size < MIN_SIZE:
+        raise ValueError(
+            f"object's longest side is {size:.4g} m; expected at least {MIN_SIZE} m "
+            "(are the mesh units metres? pass target_size / --size)"
+        )
+    return out, scale
+
+
+def decimate(mesh: trimesh.Trimesh, faces: int) -> trimesh.Trimesh:
+    """Quadric decimation to about ``faces`` faces (a copy if it already has fewer).
+
+    The result is re-repaired with pymeshfix if decimation opened the surface.
+    """
+    if faces < 4:
+        raise ValueError(f"faces={faces!r}: expected a face count >= 4")
+    if len(mesh.faces) <= faces:
+        return mesh.copy()
+    out = mesh.simplify_quadric_decimation(face_count=faces, aggression=DECIMATION_AGGRESSION)
+    out = trimesh.Trimesh(np.round(out.vertices, DIGITS), out.faces, process=True)
+    if not out.is_watertight:
+        out = repair_watertight(out)
+        out = trimesh.Trimesh(np.round(out.vertices, DIGITS), out.faces, process=True)
+    return out
+
+
+def convex_decompose(
+    mesh: trimesh.Trimesh,
+    *,
+    threshold: float,
+    max_hulls: int,
+    max_hull_vertices: int | None,
+    seed: int,
+) -> list[trimesh.Trimesh]:
+    """CoACD approximate convex decomposition of a watertight mesh.
+
+    ``threshold`` is CoACD's concavity bound (relative to the bounding-box diagonal; lower =
+    more hulls), ``max_hulls`` caps the count (-1 = no cap). Returns convex hulls (qhull,
+    outward faces), vertices rounded to 1 µm, sorted by centroid for a stable file order.
+    """
+    import coacd
+
+    if not 0.0 < threshold <= 1.0:
+        raise ValueError(f"coacd_threshold={threshold!r}: expected a value in (0, 1]")
+    if max_hulls == 0 or max_hulls < -1:
+        raise ValueError(f"max_hulls={max_hulls!r}: expected a positive hull count or -1")
+    coacd.set_log_level("error")
+    with _native_output_to_log("coacd"):
+        parts = coacd.run_coacd(
+            coacd.Mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces)),
+            threshold=threshold,
+            max_convex_hull=max_hulls,
+            decimate=max_hull_vertices is not None,
+            max_ch_vertex=max_hull_vertices or 256,
+            seed=seed,
+        )
+    hulls = []
+    for vertices, _ in parts:
+        points = np.round(vertices, DIGITS)
+        if len(points) >= 4 and np.linalg.matrix_rank(points[1:] - points[0], tol=1e-7) == 3:
+            hull = trimesh.Trimesh(points, process=True).convex_hull
+            if hull.volume >= MIN_HULL_VOLUME:  # skip slivers MuJoCo would reject
+                hulls.append(hull)
+    if not hulls:
+        raise ValueError(f"CoACD returned no hull of volume >= {MIN_HULL_VOLUME} m^3")
+    hulls.sort(key=lambda h: tuple(np.round(h.center_mass, DIGITS)))
+    return hulls
+
+
+def _summary(d: np.ndarray) -> dict:
+    """Median / p90 / max / mean of distances ``d`` (n,) in m, and their count."""
+    return {
+        "median": float(np.median(d)),
+        "p90": float(np.percentile(d, 90)),
+        "max": float(d.max()),
+        "mean": float(d.mean()),
+        "n": int(d.size),
+    }
+
+
+def surface_distance_stats(
+    reference: trimesh.Trimesh,
+    hulls: list[trimesh.Trimesh],
+    rng: np.random.Generator,
+    n_rays: int = STATS_RAYS,
+) -> dict:
+    """How far simulated contacts (first hits on the hull union) lie from the reference (m).
+
+    Probe-like rays: target p_i sampled uniformly (by area) on the reference, origin
+    p_i + R u_i with u_i uniform on the hemisphere around the outward normal and R = the
+    reference's diameter, direction -u_i. The first hit on the concatenated hulls is the
+    first hit on their union's outer surface (what MuJoCo's hull collision touches).
+
+    Returns ``contact_to_reference`` (distance from each hull hit to the closest reference
+    point), ``along_ray`` (|hull hit depth - reference hit depth| for rays hitting both;
+    large for grazing rays), ``contact_inside_fraction`` (hull hits inside the reference)
+    and ``miss_fraction`` (rays hitting the reference but missing the hulls).
+    """
+    union = trimesh.util.concatenate(hulls)
+    radius = _diameter(reference)  # R, m
+    target, face = trimesh.sample.sample_surface(reference, n_rays, seed=rng)  # p_i (n, 3)
+    normal = reference.face_normals[face]  # n_i (n, 3)
+    u = rng.normal(size=(n_rays, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)  # uniform on the sphere
+    u *= np.where(np.einsum("ij,ij->i", u, normal) < 0.0, -1.0, 1.0)[:, None]  # u_i·n_i >= 0
+    origin, direction = target + radius * u, -u  # o_i = p_i + R u_i, d_i = -u_i
+
+    def depth(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+        loc, ray, _ = mesh.ray.intersects_location(origin, direction, multiple_hits=False)
+        s = np.full(n_rays, np.nan)  # hit distance along each ray (m), NaN = miss
+        s[ray] = np.einsum("ij,ij->i", loc - origin[ray], direction[ray])
+        return s, loc
+
+    s_hull, hits = depth(union)
+    s_ref, _ = depth(reference)
+    _, to_ref, _ = reference.nearest.on_surface(hits)
+    both = np.isfinite(s_hull) & np.isfinite(s_ref)
+    return {
+        "rays": n_rays,
+        "contact_to_reference": _summary(to_ref),
+        "along_ray": _summary(np.abs(s_hull - s_ref)[both]),
+        "contact_inside_fraction": float(np.mean(reference.contains(hits))),
+        "miss_fraction": float(np.mean(np.isfinite(s_ref) & ~np.isfinite(s_hull))),
+    }
+
+
+def _diameter(mesh: trimesh.Trimesh) -> float:
+    """Largest distance between two surface points (m), over the convex-hull vertices."""
+    return float(pdist(mesh.convex_hull.vertices).max())
+
+
+def _write_obj(mesh: trimesh.Trimesh, path: pathlib.Path) -> None:
+    """Plain OBJ (vertices + faces, 1 µm digits), byte-identical for identical meshes."""
+    text = trimesh.exchange.obj.export_obj(
+        mesh, include_normals=False, include_color=False, include_texture=False, digits=DIGITS
+    )
+    path.write_text(text)
+
+
+def _versions() -> dict:
+    """Versions of the packages whose output the assets depend on."""
+    dists = ("coacd", "pymeshfix", "trimesh", "fast-simplification")
+    return {d: importlib.metadata.version(d) for d in dists}
+
+
+def build_object_assets(
+    source: str | os.PathLike | trimesh.Trimesh,
+    name: str,
+    out_dir: str | os.PathLike,
+    *,
+    target_size: float | None = None,
+    visual_faces: int = 3000,
+    reference_faces: int = 8000,
+    coacd_threshold: float = 0.05,
+    max_hulls: int = -1,
+    max_hull_vertices: int | None = None,
+    seed: int = 0,
+    progress: Callable[[str], None] | None = None,
+) -> pathlib.Path:
+    """Build ``out_dir/name/`` (reference.obj, visual.obj, collision_NNN.obj, meta.json).
+
+    Args:
+        source: mesh file (OBJ/STL/PLY/OFF, units m unless ``target_size``) or a Trimesh.
+        name: asset name, a plain directory name.
+        out_dir: parent directory; an existing ``out_dir/name`` is replaced atomically.
+        target_size: longest bounding-box side (m) after scaling; None keeps the mesh's scale.
+        visual_faces / reference_faces: decimation targets of the visual / reference mesh.
+        coacd_threshold: CoACD concavity threshold (lower = more, tighter hulls).
+        max_hulls: cap on the hull count (-1 = none); max_hull_vertices: per hull.
+        seed: CoACD seed and seed of the statistics' rays.
+        progress: called with a stage name before each stage (e.g. to drive a progress bar).
+    Returns:
+        the asset directory ``out_dir/name``.
+    Raises:
+        ValueError naming the source when it is missing, broken, empty, unrepairable or does
+        not fit the workspace, or when a parameter is out of range.
+    """
+    if not name or name != pathlib.Path(name).name or name.startswith("."):
+        raise ValueError(f"name={name!r}: expected a plain directory name like 'bunny'")
+    step = progress or (lambda _stage: None)
+    step("load")
+    if isinstance(source, trimesh.Trimesh):
+        mesh, label, sha = source, "<trimesh.Trimesh>", None
+    else:
+        path = pathlib.Path(source).expanduser()
+        mesh = load_mesh(path)
+        sha = hashlib.sha256(path.read_bytes()).hexdigest()
+        label = "pymeshfix:examples/StanfordBunny.ply" if path == bunny_source_path() else str(path)
+    try:
+        step("repair")
+        closed = bool(mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0.0)
+        solid = mesh.copy() if closed else repair_watertight(mesh)
+        step("normalize")
+        solid, scale = normalize(solid, target_size)
+        step("decimate")
+        reference = decimate(solid, reference_faces)
+        visual = decimate(solid, visual_faces)
+        step("coacd")
+        t0 = time.perf_counter()
+        hulls = convex_decompose(
+            reference,
+            threshold=coacd_threshold,
+            max_hulls=max_hulls,
+            max_hull_vertices=max_hull_vertices,
+            seed=seed,
+        )
+        logger.info("%s: %d hulls in %.1f s", name, len(hulls), time.perf_counter() - t0)
+        step("stats")
+        stats = surface_distance_stats(reference, hulls, np.random.default_rng(seed))
+    except ValueError as err:
+        raise ValueError(f"{label}: {err}") from err
+    step("write")
+    collision_files = [f"collision_{i:03d}.obj" for i in range(len(hulls))]
+    meta = {
+        "name": name,
+        "format_version": 1,
+        "pipeline_version": PIPELINE_VERSION,
+        "units": "m",
+        "frame": {"origin": "volume centroid of the repaired, scaled mesh", "up": "+z"},
+        "source": {"path": label, "sha256": sha, "faces": len(mesh.faces), "repaired": not closed},
+        "scale_factor": scale,
+        "extents": reference.extents.tolist(),
+        "bounds": reference.bounds.tolist(),
+        "diameter": _diameter(reference),
+        "volume": float(reference.volume),
+        "reference_file": "reference.obj",
+        "reference_faces": len(reference.faces),
+        "visual_file": "visual.obj",
+        "visual_faces": len(visual.faces),
+        "collision_files": collision_files,
+        "hull_count": len(hulls),
+        "hull_vertices_max": max(len(h.vertices) for h in hulls),
+        "surface_distance": stats,
+        "params": {
+            "target_size": target_size,
+            "visual_faces": visual_faces,
+            "reference_faces": reference_faces,
+            "decimation_aggression": DECIMATION_AGGRESSION,
+            "coacd_threshold": coacd_threshold,
+            "max_hulls": max_hulls,
+            "max_hull_vertices": max_hull_vertices,
+            "seed": seed,
+        },
+        "versions": _versions(),
+    }
+    out = pathlib.Path(out_dir).expanduser().resolve() / name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = pathlib.Path(tempfile.mkdtemp(prefix=f".{name}.", dir=out.parent))
+    try:
+        _write_obj(reference, staging / meta["reference_file"])
+        _write_obj(visual, staging / meta["visual_file"])
+        for hull, fname in zip(hulls, collision_files, strict=True):
+            _write_obj(hull, staging / fname)
+        (staging / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(staging, out)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return out

@@ -1,0 +1,177 @@
+"""Object assets: find, build (once, cached) and load the meshes of the object to touch.
+
+An asset directory (written by :func:`envs.asset_pipeline.build_object_assets`) holds
+``meta.json``, ``reference.obj`` (watertight reference surface), ``visual.obj`` and
+``collision_NNN.obj`` (convex hulls). All meshes are in the object frame: metres, origin at
+the volume centroid, +z up. ``resolve_object`` accepts
+
+- a bundled name (a directory of :data:`assets.ASSETS_DIR`, e.g. ``"bunny"``),
+- a path to an asset directory,
+- a path to a mesh file (OBJ/STL/PLY/OFF, metres): built on first use into
+  ``$XDG_CACHE_HOME/tactilepose/objects/<content hash>/`` (default ``~/.cache``), then loaded.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pathlib
+import shutil
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from assets import ASSETS_DIR
+
+META_FILE = "meta.json"
+#: Mesh file types accepted as sources (all read by trimesh).
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off")
+
+
+def load_mesh(path: str | os.PathLike) -> trimesh.Trimesh:
+    """Read one triangle mesh file (OBJ/STL/PLY/OFF; a multi-part file is merged).
+
+    Raises ValueError naming ``path`` if it is missing, of another type, unreadable, has no
+    faces or has non-finite vertices.
+    """
+    path = pathlib.Path(path).expanduser()
+    expected = f"expected a triangle mesh file ({'/'.join(s[1:].upper() for s in MESH_SUFFIXES)})"
+    if not path.is_file():
+        raise ValueError(f"mesh file {str(path)!r} does not exist; {expected}")
+    if path.suffix.lower() not in MESH_SUFFIXES:
+        raise ValueError(f"mesh file {str(path)!r} has suffix {path.suffix!r}; {expected}")
+    try:
+        mesh = trimesh.load(path, force="mesh", process=True)
+    except Exception as err:  # trimesh raises many types for corrupt files
+        raise ValueError(f"could not read mesh file {str(path)!r} ({err}); {expected}") from err
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise ValueError(f"mesh file {str(path)!r} contains no triangles; {expected}")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise ValueError(f"mesh file {str(path)!r} has non-finite vertex coordinates; {expected}")
+    return mesh
+
+
+@dataclass(frozen=True)
+class ObjectAsset:
+    """One object's meshes, in the object frame (m).
+
+    Attributes:
+        name: asset name (directory name).
+        directory: the asset directory.
+        reference_mesh: watertight reference ("true") surface; ``env.unwrapped.object_mesh``.
+        visual_mesh_path: decimated OBJ for rendering.
+        collision_mesh_paths: convex hull OBJs (CoACD parts) for MuJoCo collision.
+        meta: contents of ``meta.json`` (hull_count, scale_factor, diameter (m), extents (m),
+            bounds (m), source, params, surface_distance stats (m), ...).
+    """
+
+    name: str
+    directory: pathlib.Path
+    reference_mesh: trimesh.Trimesh
+    visual_mesh_path: pathlib.Path
+    collision_mesh_paths: tuple[pathlib.Path, ...]
+    meta: dict
+
+    @property
+    def diameter(self) -> float:
+        """Largest distance between two points of the object (m)."""
+        return float(self.meta["diameter"])
+
+
+def bundled_objects() -> list[str]:
+    """Names of the objects shipped in :data:`assets.ASSETS_DIR`, sorted."""
+    return sorted(p.parent.name for p in ASSETS_DIR.glob(f"*/{META_FILE}"))
+
+
+def cache_dir() -> pathlib.Path:
+    """Root of the built-asset cache: ``$XDG_CACHE_HOME/tactilepose/objects``."""
+    base = os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache"
+    return pathlib.Path(base) / "tactilepose" / "objects"
+
+
+def load_asset_dir(directory: str | os.PathLike) -> ObjectAsset:
+    """Load an asset directory written by ``build_object_assets``.
+
+    Raises ValueError naming the directory if ``meta.json`` or a listed mesh is missing or
+    broken, or the reference surface is not watertight.
+    """
+    directory = pathlib.Path(directory).expanduser().resolve()
+    meta_path = directory / META_FILE
+    expected = "expected an asset directory written by scripts/build_assets.py"
+    try:
+        meta = json.loads(meta_path.read_text())
+        reference_path = directory / meta["reference_file"]
+        visual_path = directory / meta["visual_file"]
+        collision_paths = tuple(directory / f for f in meta["collision_files"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(
+            f"object asset {str(directory)!r}: unreadable {META_FILE} ({err}); {expected}"
+        ) from err
+    for path in (visual_path, *collision_paths):
+        if not path.is_file():
+            raise ValueError(f"object asset {str(directory)!r}: missing {path.name}; {expected}")
+    if not collision_paths:
+        raise ValueError(f"object asset {str(directory)!r}: lists no collision hulls; {expected}")
+    reference = load_mesh(reference_path)
+    if not reference.is_watertight:
+        raise ValueError(f"reference mesh {str(reference_path)!r} is not watertight; {expected}")
+    return ObjectAsset(
+        name=str(meta.get("name", directory.name)),
+        directory=directory,
+        reference_mesh=reference,
+        visual_mesh_path=visual_path,
+        collision_mesh_paths=collision_paths,
+        meta=meta,
+    )
+
+
+def _build_cached(mesh_path: pathlib.Path) -> pathlib.Path:
+    """Asset directory for a mesh file, built once per content (+ pipeline version)."""
+    from envs.asset_pipeline import PIPELINE_VERSION, build_object_assets
+
+    load_mesh(mesh_path)  # fail fast, naming the path, before hashing or building
+    digest = hashlib.sha256(f"pipeline-v{PIPELINE_VERSION}\n".encode())
+    digest.update(mesh_path.read_bytes())
+    target = cache_dir() / digest.hexdigest()[:24]
+    name = "".join(c if c.isalnum() or c in "-_" else "_" for c in mesh_path.stem) or "object"
+    if (target / name / META_FILE).is_file():
+        return target / name
+    if target.exists():  # left incomplete by an interrupted build
+        shutil.rmtree(target, ignore_errors=True)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = pathlib.Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    try:
+        build_object_assets(mesh_path, name, staging)
+        try:
+            os.replace(staging, target)  # atomic; another process may have won the race
+        except OSError:
+            if not (target / name / META_FILE).is_file():
+                raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return target / name
+
+
+def resolve_object(obj: str | os.PathLike) -> ObjectAsset:
+    """Load the assets of ``obj``: a bundled name, an asset directory or a mesh file.
+
+    A mesh file is built (repair, decimate, CoACD; seconds to a minute) into the cache on
+    first use. Raises ValueError naming ``obj`` and what was expected if it is none of these
+    or the mesh is missing, broken or empty.
+    """
+    if isinstance(obj, str) and obj in bundled_objects():
+        return load_asset_dir(ASSETS_DIR / obj)
+    if not isinstance(obj, (str, os.PathLike)):
+        raise ValueError(f"object={obj!r}: expected a bundled name or a path (str/os.PathLike)")
+    path = pathlib.Path(obj).expanduser()
+    if path.is_dir():
+        return load_asset_dir(path)
+    if path.is_file() or path.suffix.lower() in MESH_SUFFIXES:
+        return load_asset_dir(_build_cached(path.resolve()))
+    raise ValueError(
+        f"object={str(obj)!r}: not a bundled object {bundled_objects()}, an asset directory or "
+        f"a mesh file ({'/'.join(s[1:].upper() for s in MESH_SUFFIXES)}); the path does not exist"
+    )

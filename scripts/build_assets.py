@@ -1,0 +1,83 @@
+#!/usr/bin/env python
+"""Build an object's assets (reference surface, visual mesh, convex collision hulls, meta.json).
+
+    scripts/build_assets.py bunny                       # regenerate the bundled bunny
+    scripts/build_assets.py my_part.stl --name part     # any mesh in metres -> assets/part/
+    scripts/build_assets.py scan.ply --name cup --size 0.12 --out /tmp/objects
+
+Afterwards ``gymnasium.make("TactilePose-v0", object="part")`` (a bundled name, when written
+into the default ``assets/``) or ``object="/tmp/objects/cup"`` (an asset directory) uses it.
+Unset options take the defaults of ``envs.asset_pipeline.build_object_assets``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import pathlib
+import time
+
+from tqdm import tqdm
+from tqdm.contrib.logging import logging_redirect_tqdm
+
+from assets import ASSETS_DIR
+from envs import asset_pipeline
+
+STAGES = ("load", "repair", "normalize", "decimate", "coacd", "stats", "write")
+OPTIONS = {  # flag: (build_object_assets keyword, type, help)
+    "--size": ("target_size", float, "longest bounding-box side, m (default: keep the metres)"),
+    "--visual-faces": ("visual_faces", int, "faces of the visual mesh"),
+    "--reference-faces": ("reference_faces", int, "faces of the reference surface"),
+    "--threshold": ("coacd_threshold", float, "CoACD concavity threshold (lower: more hulls)"),
+    "--max-hulls": ("max_hulls", int, "cap on the hull count (-1: none)"),
+    "--max-hull-vertices": ("max_hull_vertices", int, "CoACD vertex cap per hull"),
+    "--seed": ("seed", int, "CoACD and statistics seed"),
+}
+
+
+def main(argv: list[str] | None = None) -> None:
+    fmt = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=fmt)
+    parser.add_argument("mesh", help="'bunny' (the bundled Stanford bunny) or an OBJ/STL/PLY file")
+    parser.add_argument("--name", help="asset name (default: 'bunny' or the file's stem)")
+    parser.add_argument("--out", type=pathlib.Path, default=ASSETS_DIR, help="parent directory")
+    for flag, (_, kind, text) in OPTIONS.items():
+        parser.add_argument(flag, type=kind, help=text)
+    args = parser.parse_args(argv)
+    params = {
+        key: getattr(args, flag[2:].replace("-", "_")) for flag, (key, _, _) in OPTIONS.items()
+    }
+    params = {key: value for key, value in params.items() if value is not None}
+    if args.mesh == "bunny" and not pathlib.Path(args.mesh).is_file():
+        source, name = asset_pipeline.bunny_source_path(), args.name or "bunny"
+        params.setdefault("target_size", asset_pipeline.BUNNY_SIZE)
+    else:
+        source, name = pathlib.Path(args.mesh), args.name or pathlib.Path(args.mesh).stem
+
+    t0 = time.perf_counter()
+    with tqdm(total=len(STAGES), desc=name, unit="stage") as bar, logging_redirect_tqdm():
+
+        def progress(stage: str) -> None:
+            bar.update(0 if stage == STAGES[0] else 1)
+            bar.set_postfix_str(stage)
+
+        try:
+            out = asset_pipeline.build_object_assets(
+                source, name, args.out, progress=progress, **params
+            )
+        except ValueError as err:
+            parser.error(str(err))
+        bar.update(bar.total - bar.n)
+    meta = json.loads((out / "meta.json").read_text())
+    d = meta["surface_distance"]["contact_to_reference"]
+    tqdm.write(
+        f"{out}: {meta['hull_count']} hulls, extents {[round(x, 4) for x in meta['extents']]} m; "
+        f"contacts to reference surface: median {d['median'] * 1e3:.3f}, p90 {d['p90'] * 1e3:.3f}"
+        f", max {d['max'] * 1e3:.3f} mm; {time.perf_counter() - t0:.1f} s"
+    )
+
+
+if __name__ == "__main__":
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    main()
