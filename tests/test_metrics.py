@@ -1,0 +1,118 @@
+"""Pose metrics against brute-force definitions and known cases."""
+
+import re
+
+import numpy as np
+import pytest
+from _bunny_points import bunny_points, random_offset, random_rotation
+from scipy.spatial import cKDTree
+from scipy.spatial.distance import cdist
+
+from tiqf import metrics
+from tiqf.quaternion import to_matrix
+
+
+def transform(R=None, t=(0.0, 0.0, 0.0)):
+    T = np.eye(4)
+    T[:3, :3] = np.eye(3) if R is None else R
+    T[:3, 3] = t
+    return T
+
+
+def place(T, pts):
+    return pts @ T[:3, :3].T + T[:3, 3]
+
+
+def test_add_and_adi_match_brute_force():
+    rng = np.random.default_rng(0)
+    pts = bunny_points(400, seed=5)
+    T_gt = transform(random_rotation(rng), rng.normal(size=3))
+    T_est = T_gt @ random_offset(rng, max_deg=10, max_translation=0.01)
+    a, b = place(T_gt, pts), place(T_est, pts)
+    np.testing.assert_allclose(metrics.add(T_gt, T_est, pts), np.linalg.norm(a - b, axis=1).mean())
+    brute = cdist(a, b).min(axis=1).mean()
+    np.testing.assert_allclose(metrics.adi(T_gt, T_est, pts), brute, rtol=1e-12)
+    tree = cKDTree(pts)
+    np.testing.assert_allclose(metrics.adi(T_gt, T_est, pts, tree=tree), brute, rtol=1e-12)
+    assert metrics.adi(T_gt, T_est, pts) <= metrics.add(T_gt, T_est, pts)
+
+
+def test_identical_poses_and_pure_translation():
+    pts = bunny_points(200, seed=6)
+    T = transform(random_rotation(np.random.default_rng(1)), (0.1, -0.2, 0.3))
+    assert metrics.add(T, T, pts) < 1e-15 and metrics.adi(T, T, pts) < 1e-15
+    shifted = T.copy()
+    shifted[:3, 3] += (0.003, 0.0, 0.004)
+    np.testing.assert_allclose(metrics.add(T, shifted, pts), 0.005)
+    np.testing.assert_allclose(metrics.translation_error(T, shifted), 0.005)
+    assert metrics.rotation_error_deg(T, shifted) < 1e-6
+
+
+def test_adi_ignores_symmetries_add_does_not():
+    cube = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float) * 0.05
+    quarter = transform(to_matrix([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]))
+    assert metrics.adi(np.eye(4), quarter, cube) < 1e-12
+    assert metrics.add(np.eye(4), quarter, cube) > 0.05
+    np.testing.assert_allclose(metrics.rotation_error_deg(np.eye(4), quarter), 90.0)
+
+
+def test_rotation_error_known_angle_and_sign():
+    rng = np.random.default_rng(2)
+    R = random_rotation(rng)
+    for deg in (0.01, 1.0, 45.0, 179.0):
+        half = np.deg2rad(deg) / 2
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        dR = to_matrix(np.r_[np.cos(half), np.sin(half) * axis])
+        np.testing.assert_allclose(
+            metrics.rotation_error_deg(transform(R), transform(R @ dR)), deg, rtol=1e-9
+        )
+        np.testing.assert_allclose(
+            metrics.rotation_error_deg(transform(R @ dR), transform(R)), deg, rtol=1e-9
+        )
+
+
+def test_diameter_and_success():
+    pts = bunny_points(3000, seed=7)
+    diameter = metrics.object_diameter(pts)
+    np.testing.assert_allclose(diameter, cdist(pts, pts).max(), rtol=1e-12)
+    assert 0.156 <= diameter < 0.156 * np.sqrt(3)  # at least the longest bounding-box side
+    assert metrics.object_diameter(pts[:1]) == 0.0
+    assert metrics.object_diameter(np.array([[0, 0, 0], [1, 0, 0], [3, 0, 0.0]])) == 3.0  # flat
+    T = np.eye(4)
+    near, far = transform(t=(0.001, 0, 0)), transform(t=(diameter, 0, 0))
+    assert metrics.success(T, near, pts)
+    assert not metrics.success(T, far, pts)
+    assert metrics.success(T, far, pts, fraction=10.0)
+    rng = np.random.default_rng(3)
+    for _ in range(5):  # the threshold is ADI < fraction * diameter, exactly
+        off = random_offset(rng, max_deg=20, max_translation=0.03)
+        expected = metrics.adi(T, off, pts) < 0.1 * diameter
+        assert metrics.success(T, off, pts) == expected
+        assert metrics.success(T, off, pts, diameter=diameter) == expected
+
+
+@pytest.mark.parametrize(
+    ("call", "text"),
+    [
+        (lambda: metrics.add(np.eye(4), np.eye(4), np.zeros((5, 2))), "(5, 2)"),
+        (lambda: metrics.adi(np.eye(3), np.eye(4), np.zeros((5, 3))), "(3, 3)"),
+        (lambda: metrics.adi(np.eye(4), 2 * np.eye(4), np.zeros((5, 3))), "last row"),
+        (lambda: metrics.adi(np.eye(4), np.eye(4), np.full((2, 3), np.nan)), "finite"),
+        (
+            lambda: metrics.adi(
+                np.eye(4), np.eye(4), np.zeros((5, 3)), tree=cKDTree(np.ones((4, 3)))
+            ),
+            "tree",
+        ),
+        (lambda: metrics.success(np.eye(4), np.eye(4), np.zeros((5, 3)), fraction=0.0), "fraction"),
+        (
+            lambda: metrics.success(np.eye(4), np.eye(4), np.zeros((5, 3)), diameter=-1.0),
+            "diameter",
+        ),
+        (lambda: metrics.translation_error(np.eye(4), np.zeros((4, 4))), "last row"),
+    ],
+)
+def test_bad_input_raises(call, text):
+    with pytest.raises(ValueError, match=re.escape(text)):
+        call()

@@ -1,0 +1,99 @@
+"""Pose-error metrics between a ground-truth and an estimated T_world_object (4x4), SI units.
+
+``add`` and ``adi`` follow Hinterstoisser et al. 2012: the mean distance between the model points
+under the two poses, with known correspondences (ADD) or to the closest point (ADI / ADD-S, for
+objects with indistinguishable views). Success: ADI below a fraction (10 %) of the object diameter.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.spatial.distance import pdist
+
+from tiqf.quaternion import angle_between, check_transform, from_matrix
+
+
+def _check_points(points) -> np.ndarray:
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
+        raise ValueError(f"points must have shape (M >= 1, 3), got shape {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError("points must be finite, got non-finite values")
+    return pts
+
+
+def _relative(T_gt, T_est) -> np.ndarray:
+    """T_est⁻¹ T_gt (4, 4): maps object points placed by T_gt into T_est's object frame."""
+    T_gt = check_transform(T_gt, "T_gt")
+    T_est = check_transform(T_est, "T_est")
+    R, t = T_est[:3, :3], T_est[:3, 3]
+    inv = np.eye(4)
+    inv[:3, :3], inv[:3, 3] = R.T, -R.T @ t
+    return inv @ T_gt
+
+
+def add(T_gt, T_est, points) -> float:
+    """ADD (m): mean over model points p (M, 3) of ‖T_gt p - T_est p‖."""
+    pts = _check_points(points)
+    T = _relative(T_gt, T_est)  # ‖T_gt p - T_est p‖ = ‖T_est⁻¹ T_gt p - p‖
+    return float(np.mean(np.linalg.norm(pts @ T[:3, :3].T + T[:3, 3] - pts, axis=1)))
+
+
+def adi(T_gt, T_est, points, tree: cKDTree | None = None) -> float:
+    """ADI / ADD-S (m): mean over p of min over q of ‖T_gt p - T_est q‖, by KD-tree (O(M log M)).
+
+    Args:
+        points: (M, 3) model points in the object frame.
+        tree: optional ``cKDTree(points)`` to reuse over many calls (built here otherwise).
+    """
+    pts = _check_points(points)
+    if tree is None:
+        tree = cKDTree(pts)
+    elif tree.n != len(pts) or tree.m != 3:
+        raise ValueError(f"tree must be cKDTree(points) over {len(pts)} points, got n={tree.n}")
+    T = _relative(T_gt, T_est)  # the nearest T_est q to T_gt p is the nearest q to T_est⁻¹ T_gt p
+    dist, _ = tree.query(pts @ T[:3, :3].T + T[:3, 3])
+    return float(np.mean(dist))
+
+
+def rotation_error_deg(T_gt, T_est) -> float:
+    """Angle (deg, in [0, 180]) of R_gtᵀ R_est, as 2·atan2(‖v‖, |w|) (stable near 0)."""
+    T_gt = check_transform(T_gt, "T_gt")
+    T_est = check_transform(T_est, "T_est")
+    return float(np.degrees(angle_between(from_matrix(T_est[:3, :3]), from_matrix(T_gt[:3, :3]))))
+
+
+def translation_error(T_gt, T_est) -> float:
+    """‖t_gt - t_est‖ (m)."""
+    T_gt = check_transform(T_gt, "T_gt")
+    T_est = check_transform(T_est, "T_est")
+    return float(np.linalg.norm(T_gt[:3, 3] - T_est[:3, 3]))
+
+
+def object_diameter(points) -> float:
+    """Largest distance (m) between two model points (M, 3), over their convex hull's vertices."""
+    pts = _check_points(points)
+    if len(pts) < 2:
+        return 0.0
+    try:
+        pts = pts[ConvexHull(pts).vertices]
+    except QhullError:  # flat or degenerate: all points are candidates
+        pass
+    return float(pdist(pts).max())
+
+
+def success(T_gt, T_est, points, fraction: float = 0.1, diameter: float | None = None) -> bool:
+    """ADI < ``fraction`` of the object diameter (default 10 %, the usual ADD(-S) threshold).
+
+    Args:
+        diameter: the object diameter (m) if known (saves the hull); default
+            :func:`object_diameter` of ``points``.
+    """
+    if not (np.isfinite(fraction) and fraction > 0.0):
+        raise ValueError(f"fraction must be a finite ratio > 0, got {fraction!r}")
+    if diameter is None:
+        diameter = object_diameter(points)
+    elif not (np.isfinite(diameter) and diameter > 0.0):
+        raise ValueError(f"diameter must be a finite length > 0 m, got {diameter!r}")
+    return adi(T_gt, T_est, points) < fraction * diameter
