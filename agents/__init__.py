@@ -1,0 +1,47 @@
+"""Touch agents for TactilePose: candidate rays, one-step lookahead, TIQF agents, ICP baseline.
+
+>>> agent = make_agent("kl", env.unwrapped.object_mesh, np.random.default_rng(0))  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from agents.agent import InfoGainAgent, RandomAgent, TouchAgent
+from agents.icp import IcpEstimator
+
+CRITERIA = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig")
+"""Information-gain criteria of :class:`InfoGainAgent` (keys of ``tiqf.divergences.CRITERIA``)."""
+
+AGENT_NAMES = (*CRITERIA, "random")
+"""Every name :func:`make_agent` accepts; ``random`` is :class:`RandomAgent`."""
+
+
+def make_agent(
+    name: str, object_mesh: trimesh.Trimesh, rng: np.random.Generator | None = None, **kwargs
+) -> TouchAgent:
+    """Build the agent called ``name`` (one of :data:`AGENT_NAMES`).
+
+    Args:
+        name: an information-gain criterion, or ``"random"``.
+        object_mesh: reference surface in the object frame (m).
+        rng: the agent's generator.
+        **kwargs: passed to the agent (see :class:`agents.agent.TouchAgent`).
+    """
+    if name == "random":
+        return RandomAgent(object_mesh, rng=rng, **kwargs)
+    if name in CRITERIA:
+        return InfoGainAgent(object_mesh, criterion=name, rng=rng, **kwargs)
+    raise ValueError(f"agent name must be one of {AGENT_NAMES}, got {name!r}")
+
+
+__all__ = [
+    "AGENT_NAMES",
+    "CRITERIA",
+    "IcpEstimator",
+    "InfoGainAgent",
+    "RandomAgent",
+    "TouchAgent",
+    "make_agent",
+]

@@ -1,0 +1,307 @@
+"""Touch agents: a TIQF pose estimator plus a rule that picks the next ray.
+
+:class:`InfoGainAgent` picks the candidate with the largest one-step information gain (paper
+§II-B); :class:`RandomAgent` picks a random candidate that hits the object at the estimate. Both
+share the candidate sampler, the ray caster and the filter, so they differ only in the choice.
+
+Episode protocol (Gymnasium loop)::
+
+    agent.reset(obs)                  # reads obs["prior_pose"], restarts the filter from the prior
+    while ...:
+        action = agent.act()          # (6,) [origin world m, direction]
+        obs, reward, term, trunc, info = env.step(action)
+        agent.observe(obs)            # adds obs["point"] if obs["contact"] == 1
+        T_hat = agent.estimate        # (4, 4) T_world_object
+
+Random phase and registration (paper §III: "we sample 3 measurements by random touches and begin
+the registration process with the 4th touch"): while fewer than ``n_random_touches`` contacts are
+known, the action is a random candidate that hits the estimated object and the estimate stays the
+prior. The contact number ``n_random_touches + 1`` starts registration: that ``observe`` feeds all
+contacts to :meth:`tiqf.TIQF.update`, so from then on the estimate is TIQF's over all contacts, and
+every later contact is fed as it arrives. Touches that miss (``contact == 0``) add nothing and do
+not count.
+
+The action for contact ``n_random_touches + 1`` already goes through the agent's rule, but the
+filter holds no registered contact yet and :meth:`tiqf.TIQF.lookahead` of an empty filter returns
+the prior for every candidate: all hitting candidates tie and the first one (a random draw) is
+taken. So that one touch is in effect random as well; the paper does not say how it chose it.
+
+Safeguards against misses (not in the paper; each can be switched off). Information gain prefers
+touches far from the contacts so far, i.e. near the silhouette of the *estimated* object, which
+miss the true one whenever the estimate is off; a miss adds nothing, the belief stays the same and
+the next decision picks a similar ray. Measured on the bunny with the paper's prior (16 episodes x
+30 touches, KL, 500 candidates): the plain planner made 15.0 contacts per episode (min 4) and
+reached median ADI 15.2 mm at touch 15; with the three defaults below 24.8 contacts (min 10) and
+10.2 mm (random agent with the same safeguards: 27.2 contacts, 8.9 mm).
+
+* ``min_incidence_cos`` = 0.3: a candidate hit meeting the surface at more than ~73° from its
+  normal (grazing) counts as a miss.
+* ``hit_offset`` = 0.01 m: a candidate counts as a hit only if the ray shifted 1 cm sideways in
+  four directions hits too (:func:`agents.planner.hypothetical_contacts`).
+* ``random_after_miss`` = True: after a touch that missed, the next one is a random hit.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import trimesh
+
+from agents.candidates import DEFAULT_MARGIN, WORKSPACE_HALF, BoxRaySampler
+from agents.planner import RayCaster, hypothetical_contacts, lookahead_scores
+from tiqf import TIQF
+from tiqf.divergences import CRITERIA
+from tiqf.quaternion import pose_to_matrix
+
+
+def _check_rng(rng) -> np.random.Generator:
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a np.random.Generator or None, got {type(rng)!r}")
+    return rng
+
+
+class TouchAgent:
+    """Shared machinery of the touch agents; subclasses implement :meth:`_choose`.
+
+    Args:
+        object_mesh: reference surface of the object in its own frame (m), e.g.
+            ``env.unwrapped.object_mesh``. Copied, so the env's mesh is never modified.
+        n_candidates: candidate rays per decision.
+        n_random_touches: contacts gathered by random touches before registration starts.
+        rng: the agent's only source of randomness (None: a fresh ``np.random.default_rng()``).
+        noise_std: contact noise (m per axis) assumed by the filter; ρ = 8σ² (tiqf.rho_from_noise).
+        box_margin: clearance of the ray starts beyond the box corners (m), see
+            :mod:`agents.candidates`.
+        jitter_deg: maximal tilt of candidate rays away from the face normal (degrees).
+        n_model_points: surface samples of the mesh used by the filter for correspondences.
+        model_seed: seed of those samples (fixed: they never depend on ``rng``, so an agent
+            reused across episodes behaves like a fresh one).
+        sigma0: initial covariance scale, Σ0 = sigma0 · I4.
+        workspace_half: half side of the workspace cube (m).
+        min_incidence_cos, hit_offset (m), random_after_miss: the safeguards against misses
+            described in the module docstring.
+        tiqf_kwargs: further keyword arguments for :class:`tiqf.TIQF`.
+
+    Attributes:
+        filter: the :class:`tiqf.TIQF` (built once, reset per episode).
+        last_decision: dict of the last :meth:`act`: ``candidates`` (C, 6) rays, ``points`` (C, 3)
+            hypothetical contacts at the estimate (NaN = miss or dropped by the safeguards),
+            ``scores`` (C,) (−inf where not scored; all −inf for a random choice), ``chosen``
+            index, ``decide_ms``.
+        last_decide_ms: wall time of the last :meth:`act` (sampling, ray casting, lookahead,
+            scoring), ms.
+        last_update_ms: wall time of the TIQF update in the last :meth:`observe`, ms; NaN when
+            that touch updated nothing (a miss, or still in the random phase).
+    """
+
+    def __init__(
+        self,
+        object_mesh: trimesh.Trimesh,
+        n_candidates: int = 500,
+        n_random_touches: int = 3,
+        rng: np.random.Generator | None = None,
+        *,
+        noise_std: float = 0.005,
+        box_margin: float = DEFAULT_MARGIN,
+        jitter_deg: float = 0.0,
+        n_model_points: int = 3000,
+        model_seed: int = 0,
+        sigma0: float = 1e4,
+        workspace_half: float = WORKSPACE_HALF,
+        min_incidence_cos: float = 0.3,
+        hit_offset: float = 0.01,
+        random_after_miss: bool = True,
+        tiqf_kwargs: dict | None = None,
+    ) -> None:
+        if not isinstance(object_mesh, trimesh.Trimesh):
+            raise ValueError(f"object_mesh must be a trimesh.Trimesh, got {type(object_mesh)!r}")
+        if not isinstance(n_candidates, int | np.integer) or n_candidates < 1:
+            raise ValueError(f"n_candidates must be a positive integer, got {n_candidates!r}")
+        if not isinstance(n_random_touches, int | np.integer) or n_random_touches < 0:
+            raise ValueError(f"n_random_touches must be an integer >= 0, got {n_random_touches!r}")
+        if not isinstance(n_model_points, int | np.integer) or n_model_points < 3:
+            raise ValueError(f"n_model_points must be an integer >= 3, got {n_model_points!r}")
+        if not (np.isfinite(min_incidence_cos) and -1.0 <= min_incidence_cos < 1.0):
+            raise ValueError(f"min_incidence_cos must be in [-1, 1), got {min_incidence_cos!r}")
+        if not (np.isfinite(hit_offset) and hit_offset >= 0.0):
+            raise ValueError(f"hit_offset must be a finite length >= 0 m, got {hit_offset!r}")
+        self.rng = np.random.default_rng() if rng is None else _check_rng(rng)
+        self.mesh = object_mesh.copy()
+        self.n_candidates = int(n_candidates)
+        self.n_random_touches = int(n_random_touches)
+        self.min_incidence_cos = float(min_incidence_cos)
+        self.hit_offset = float(hit_offset)
+        self.random_after_miss = bool(random_after_miss)
+        self._missed = False
+        self.sampler = BoxRaySampler(
+            self.mesh.bounds,
+            margin=box_margin,
+            jitter=np.deg2rad(jitter_deg),
+            workspace_half=workspace_half,
+        )
+        self.caster = RayCaster(self.mesh)
+        model_points, _ = trimesh.sample.sample_surface_even(
+            self.mesh, n_model_points, seed=np.random.default_rng(model_seed)
+        )
+        self.model_points = np.asarray(model_points)  # (M, 3) object frame, m
+        self.filter = TIQF(  # ρ = 8 σ² (tiqf.rho_from_noise, DESIGN.md §3)
+            self.model_points,
+            np.eye(4),
+            sigma0=sigma0,
+            noise_std=noise_std,
+            **(tiqf_kwargs or {}),
+        )
+        self._points = np.empty((0, 3))
+        self._prior: np.ndarray | None = None
+        self.last_decision: dict | None = None
+        self.last_decide_ms = float("nan")
+        self.last_update_ms = float("nan")
+
+    # ------------------------------------------------------------------ episode protocol
+    def reset(self, obs: dict, rng: np.random.Generator | None = None) -> None:
+        """Start an episode from ``obs["prior_pose"]`` (7,) [x, y, z, qw, qx, qy, qz].
+
+        Args:
+            obs: the env's reset observation.
+            rng: if given, the generator for this episode onward (replaces the agent's).
+        """
+        if rng is not None:
+            self.rng = _check_rng(rng)
+        if "prior_pose" not in obs:
+            raise ValueError(f"obs must contain 'prior_pose', got keys {sorted(obs)}")
+        self._prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
+        self.filter.reset(self._prior)
+        self._points = np.empty((0, 3))
+        self._missed = False
+        self.last_decision = None
+        self.last_decide_ms = float("nan")
+        self.last_update_ms = float("nan")
+
+    def act(self) -> np.ndarray:
+        """Choose the next ray: (6,) float64 ``[origin (3) world m, unit direction (3)]``."""
+        self._require_reset()
+        start = time.perf_counter()
+        T = self.estimate
+        rays = self.sampler.sample(T, self.n_candidates, self.rng)  # (C, 6)
+        hits = hypothetical_contacts(  # (C, 3), NaN = miss or too risky
+            self.caster, rays, T, self.min_incidence_cos, self.hit_offset
+        )
+        if len(self._points) < self.n_random_touches or (self.random_after_miss and self._missed):
+            scores = np.full(len(rays), -np.inf)
+            index = self._random_hit(hits)
+        else:
+            scores, index = self._choose(hits)
+        self.last_decide_ms = 1e3 * (time.perf_counter() - start)
+        self.last_decision = {
+            "candidates": rays,
+            "points": hits,
+            "scores": scores,
+            "chosen": index,
+            "decide_ms": self.last_decide_ms,
+        }
+        return rays[index].copy()
+
+    def observe(self, obs: dict) -> None:
+        """Take the env's observation after a touch; registers with TIQF once enough contacts."""
+        self._require_reset()
+        if "contact" not in obs or "point" not in obs:
+            raise ValueError(f"obs must contain 'contact' and 'point', got keys {sorted(obs)}")
+        self.last_update_ms = float("nan")
+        self._missed = int(obs["contact"]) != 1
+        if self._missed:
+            return
+        point = np.asarray(obs["point"], dtype=np.float64).reshape(-1)
+        if point.shape != (3,) or not np.all(np.isfinite(point)):
+            raise ValueError(
+                f"obs['point'] must be a finite (3,) world point, got {obs['point']!r}"
+            )
+        self._points = np.vstack([self._points, point])
+        k = len(self._points)
+        if k <= self.n_random_touches:
+            return
+        new = self._points if k == self.n_random_touches + 1 else point[None]
+        start = time.perf_counter()
+        self.filter.update(new)
+        self.last_update_ms = 1e3 * (time.perf_counter() - start)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def estimate(self) -> np.ndarray:
+        """Current (4, 4) T_world_object: the prior until registration starts, then TIQF's."""
+        self._require_reset()
+        return self.filter.pose if self.registering else self._prior.copy()
+
+    @property
+    def points(self) -> np.ndarray:
+        """(k, 3) contact points so far (world, m)."""
+        return self._points.copy()
+
+    @property
+    def registering(self) -> bool:
+        """True once registration has started (the filter holds this episode's contacts)."""
+        return len(self._points) > self.n_random_touches
+
+    # ------------------------------------------------------------------ choice rules
+    def _choose(self, hits: np.ndarray) -> tuple[np.ndarray, int]:
+        """Scores (C,) and the chosen index for hypothetical contacts (C, 3) (NaN = miss)."""
+        raise NotImplementedError
+
+    def _random_hit(self, hits: np.ndarray) -> int:
+        """A uniformly random candidate that hits the estimate (any candidate if none hits)."""
+        hit = np.flatnonzero(np.isfinite(hits).all(axis=1))
+        pool = hit if hit.size else np.arange(len(hits))
+        return int(pool[self.rng.integers(len(pool))])
+
+    def _require_reset(self) -> None:
+        if self._prior is None:
+            raise ValueError("call reset(obs) before act(), observe() or estimate")
+
+
+class InfoGainAgent(TouchAgent):
+    """TIQF + one-step lookahead with an information-gain ``criterion`` (a key of ``CRITERIA``).
+
+    See :class:`TouchAgent` for the other arguments.
+    """
+
+    def __init__(
+        self,
+        object_mesh: trimesh.Trimesh,
+        criterion: str = "kl",
+        n_candidates: int = 500,
+        n_random_touches: int = 3,
+        rng: np.random.Generator | None = None,
+        **kwargs,
+    ) -> None:
+        if criterion not in CRITERIA:
+            raise ValueError(f"criterion must be one of {sorted(CRITERIA)}, got {criterion!r}")
+        super().__init__(object_mesh, n_candidates, n_random_touches, rng, **kwargs)
+        self.criterion = criterion
+
+    def _choose(self, hits: np.ndarray) -> tuple[np.ndarray, int]:
+        scores = lookahead_scores(self.filter, hits, self.criterion)
+        if not np.isfinite(scores).any():  # nothing hits the estimate: any ray is as good
+            return scores, self._random_hit(hits)
+        return scores, int(np.argmax(scores))  # first maximum: deterministic ties
+
+
+class RandomAgent(TouchAgent):
+    """TIQF + a uniformly random candidate that hits the object at the estimate (baseline).
+
+    See :class:`TouchAgent` for the arguments (``rng`` second, as in ``RandomAgent(mesh, rng)``).
+    """
+
+    criterion = "random"
+
+    def __init__(
+        self,
+        object_mesh: trimesh.Trimesh,
+        rng: np.random.Generator | None = None,
+        n_candidates: int = 500,
+        n_random_touches: int = 3,
+        **kwargs,
+    ) -> None:
+        super().__init__(object_mesh, n_candidates, n_random_touches, rng, **kwargs)
+
+    def _choose(self, hits: np.ndarray) -> tuple[np.ndarray, int]:
+        return np.full(len(hits), -np.inf), self._random_hit(hits)

@@ -1,0 +1,192 @@
+"""Candidate touch actions: rays through the faces of the object's bounding box (paper §II-B).
+
+The paper samples "uniformly along the faces of a bounding box on the current estimate of the
+object pose". Here the box is the axis-aligned bounding box of the reference mesh *in the object
+frame*, so it turns and moves with the estimate ``T_world_object``. A point p is drawn uniformly on
+the box surface (faces chosen with probability proportional to their area) and the ray points along
+that face's inward normal d (optionally tilted by a small random angle): the paper's line. Only its
+start is moved back along the line, to where the line enters the *safety sphere*: centred on the
+estimated object origin, radius = (farthest box corner from the object origin) + ``margin``.
+
+Why this start: the env rejects a ray whose origin lies inside the *true* object. Every point of
+the object lies within the corner radius of its true origin, and every origin lies at least corner
+radius + margin from the estimated origin, so an origin can only be inside the true object if the
+estimate's translation is off by more than ``margin``, whatever its rotation error. With the
+paper's prior (±50 mm per axis, at most 87 mm in norm) the default :data:`DEFAULT_MARGIN` = 0.12 m
+rules it out for the prior and for any later estimate within 0.12 m; for the bunny the origins lie
+within 0.27 m + |t̂| of the world origin, well inside the ±0.5 m workspace.
+
+The workspace is never clipped. A start point outside the workspace cube is moved *forward along
+its own ray* (same line) to just inside the cube, never past its box face; a ray for which that is
+impossible is replaced by a fresh sample. Both keep every action valid without changing the set of
+lines the planner chooses from.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+DEFAULT_MARGIN = 0.12
+"""Default clearance of the safety sphere beyond the box corners (m); see the module docstring."""
+
+WORKSPACE_HALF = 0.5
+"""Half side of the env's workspace cube [-0.5, 0.5]³ (m)."""
+
+_INSIDE_TOL = 1e-6  # m; origins are kept this far inside the workspace faces
+_MAX_RESAMPLE_ROUNDS = 100
+
+
+def _check_pose(T: np.ndarray, name: str) -> np.ndarray:
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"{name} must be a finite 4x4 transform, got shape {T.shape}")
+    return T
+
+
+class BoxRaySampler:
+    """Sample inward rays through the faces of a box that is fixed in the object frame.
+
+    Args:
+        bounds: (2, 3) object-frame axis-aligned box [min, max] (m), e.g. ``mesh.bounds``.
+        margin: clearance of the safety sphere (ray starts) beyond the farthest box corner
+            (m), >= 0.
+        jitter: maximal tilt of a ray away from the inward face normal (rad), in [0, pi/2).
+        workspace_half: half side of the workspace cube centred at the world origin (m).
+    """
+
+    def __init__(
+        self,
+        bounds: np.ndarray,
+        margin: float = DEFAULT_MARGIN,
+        jitter: float = 0.0,
+        workspace_half: float = WORKSPACE_HALF,
+    ) -> None:
+        bounds = np.asarray(bounds, dtype=np.float64)
+        if bounds.shape != (2, 3) or not np.all(np.isfinite(bounds)):
+            raise ValueError(f"bounds must be a finite (2, 3) [min, max] array, got {bounds!r}")
+        if np.any(bounds[1] <= bounds[0]):
+            raise ValueError(f"bounds must have max > min on every axis, got {bounds.tolist()}")
+        if not (np.isfinite(margin) and margin >= 0.0):
+            raise ValueError(f"margin must be a finite length >= 0 m, got {margin!r}")
+        if not (np.isfinite(jitter) and 0.0 <= jitter < np.pi / 2):
+            raise ValueError(f"jitter must be an angle in [0, pi/2) rad, got {jitter!r}")
+        if not (np.isfinite(workspace_half) and workspace_half > 0.0):
+            raise ValueError(f"workspace_half must be > 0 m, got {workspace_half!r}")
+        self.bounds = bounds
+        self.margin = float(margin)
+        self.jitter = float(jitter)
+        self.workspace_half = float(workspace_half)
+        self.center = bounds.mean(axis=0)  # (3,) object frame, m
+        self.half = 0.5 * (bounds[1] - bounds[0])  # (3,) box half extents, m
+        corners = np.stack(np.meshgrid(*bounds.T, indexing="ij"), axis=-1).reshape(-1, 3)
+        self.radius = float(np.linalg.norm(corners, axis=1).max()) + self.margin  # safety sphere, m
+        # Face f = 2 * axis + side: outward normal = (+/-) e_axis; its two tangent axes.
+        axes = np.repeat(np.arange(3), 2)  # (6,)
+        sides = np.tile([-1.0, 1.0], 3)  # (6,)
+        self._axis = axes
+        self._side = sides
+        self._tangent_axes = np.array([[(a + 1) % 3, (a + 2) % 3] for a in axes])  # (6, 2)
+        area = 4.0 * self.half[self._tangent_axes].prod(axis=1)  # (6,) face areas, m²
+        self._face_p = area / area.sum()
+
+    def sample_object_frame(
+        self, n: int, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Draw ``n`` rays in the object frame.
+
+        Returns:
+            origins (n, 3) m on the safety sphere, unit directions (n, 3), and (n,) the distance
+            along each ray from its origin to its box-face point p (m).
+        """
+        face = rng.choice(6, size=n, p=self._face_p)  # (n,) faces, probability ∝ area
+        uv = rng.uniform(-1.0, 1.0, size=(n, 2))  # (n, 2) face coordinates
+        rows = np.arange(n)
+        axis = self._axis[face]
+        side = self._side[face]
+        point = np.tile(self.center, (n, 1))  # (n, 3) p on the box surface
+        point[rows, axis] += side * self.half[axis]
+        for k in range(2):
+            t_axis = self._tangent_axes[face, k]
+            point[rows, t_axis] += uv[:, k] * self.half[t_axis]
+        direction = np.zeros((n, 3))
+        direction[rows, axis] = -side  # inward face normal
+        if self.jitter > 0.0:
+            direction = self._tilt(direction, rng)
+        # Entry of the line p + s d into the sphere |x| = radius: s² + 2 (p·d) s + |p|² − r² = 0.
+        pd = np.einsum("ij,ij->i", point, direction)
+        back = pd + np.sqrt(pd**2 - np.einsum("ij,ij->i", point, point) + self.radius**2)  # −s >= 0
+        return point - back[:, None] * direction, direction, back
+
+    def _tilt(self, direction: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Tilt unit vectors (n, 3) uniformly over the spherical cap of half-angle jitter."""
+        n = len(direction)
+        cos_t = rng.uniform(np.cos(self.jitter), 1.0, size=n)  # uniform area on the cap
+        sin_t = np.sqrt(1.0 - cos_t**2)
+        phi = rng.uniform(0.0, 2.0 * np.pi, size=n)
+        # Any unit vector orthogonal to the axis-aligned direction: pick a non-parallel helper.
+        helper = np.roll(np.abs(direction), 1, axis=1)  # (n, 3), orthogonal for axis-aligned dirs
+        e1 = np.cross(direction, helper)
+        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+        e2 = np.cross(direction, e1)
+        return (
+            cos_t[:, None] * direction
+            + (sin_t * np.cos(phi))[:, None] * e1
+            + (sin_t * np.sin(phi))[:, None] * e2
+        )
+
+    def sample(self, T_world_object: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+        """Sample ``n`` valid candidate actions for the box placed at ``T_world_object``.
+
+        Args:
+            T_world_object: (4, 4) current pose estimate.
+            n: number of candidates, >= 1.
+            rng: the caller's generator (the only source of randomness).
+
+        Returns:
+            (n, 6) float64 actions ``[origin (3) world m, unit direction (3)]``; every ray passes
+            through a face of the box at the estimate, every origin lies strictly inside the
+            workspace cube and on the safety sphere (or, near the workspace walls, between the
+            sphere and the box face).
+        """
+        T = _check_pose(T_world_object, "T_world_object")
+        if not isinstance(n, int | np.integer) or n < 1:
+            raise ValueError(f"n must be a positive integer number of candidates, got {n!r}")
+        out = np.empty((n, 6))
+        todo = np.arange(n)
+        for _ in range(_MAX_RESAMPLE_ROUNDS):
+            o_obj, d_obj, back = self.sample_object_frame(len(todo), rng)
+            origin = o_obj @ T[:3, :3].T + T[:3, 3]  # s = R o + t, world m
+            direction = d_obj @ T[:3, :3].T  # world unit vectors
+            advance = self._advance_into_workspace(origin, direction)  # (m,) m, inf = impossible
+            ok = advance <= back  # never advance past the box face
+            origin = origin + np.where(ok, advance, 0.0)[:, None] * direction  # same line
+            out[todo[ok], :3] = origin[ok]
+            out[todo[ok], 3:] = direction[ok]
+            todo = todo[~ok]
+            if todo.size == 0:
+                return out
+        raise ValueError(
+            f"could not place candidate rays inside the workspace cube of half side "
+            f"{self.workspace_half} m around the box at translation {T[:3, 3].tolist()}: the "
+            f"estimate is too close to the workspace boundary for margin {self.margin} m"
+        )
+
+    def _advance_into_workspace(self, origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """Smallest s >= 0 with origin + s * direction strictly inside the cube (slab method).
+
+        Returns (n,) distances in m; ``inf`` where the ray never enters the cube.
+        """
+        lim = self.workspace_half - _INSIDE_TOL
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1 = (-lim - origin) / direction  # (n, 3)
+            t2 = (lim - origin) / direction
+        inside_slab = np.abs(origin) < lim  # (n, 3), for direction components that are zero
+        t_near = np.where(
+            direction == 0.0, np.where(inside_slab, -np.inf, np.inf), np.minimum(t1, t2)
+        )
+        t_far = np.where(
+            direction == 0.0, np.where(inside_slab, np.inf, -np.inf), np.maximum(t1, t2)
+        )
+        enter = np.maximum(t_near.max(axis=1), 0.0)  # (n,)
+        leave = t_far.min(axis=1)
+        return np.where(enter < leave, enter, np.inf)

@@ -1,0 +1,160 @@
+"""Ray casting at the estimate and one-step lookahead scoring."""
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from agents import CRITERIA
+from agents.planner import (
+    RayCaster,
+    align_signs,
+    hypothetical_contacts,
+    lookahead_scores,
+    score_posteriors,
+)
+from tiqf import TIQF
+
+
+def _pose(rotvec, t):
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    T[:3, 3] = t
+    return T
+
+
+def test_ray_caster_hits_a_posed_box_where_geometry_says():
+    box = trimesh.creation.box(extents=[0.2, 0.1, 0.06])
+    T = _pose([0.0, 0.0, np.pi / 2], [0.05, 0.0, 0.1])  # box long axis along world y
+    caster = RayCaster(box)
+    rays = np.array(
+        [
+            [0.05, 0.4, 0.1, 0.0, -1.0, 0.0],  # down the long axis: hits the +y end at y = 0.1
+            [0.4, 0.0, 0.1, -2.0, 0.0, 0.0],  # along -x, unnormalised: hits x = 0.05 + 0.05
+            [0.05, 0.0, 0.4, 0.0, 0.0, -1.0],  # from above: top face at z = 0.13
+            [0.4, 0.0, 0.1, 1.0, 0.0, 0.0],  # points away: miss
+            [0.3, 0.3, 0.3, 0.0, 0.0, 1.0],  # beside the box: miss
+        ]
+    )
+    hits, normals = caster.cast(rays, T)
+    np.testing.assert_allclose(hits[0], [0.05, 0.1, 0.1], atol=1e-9)
+    np.testing.assert_allclose(hits[1], [0.10, 0.0, 0.1], atol=1e-9)
+    np.testing.assert_allclose(hits[2], [0.05, 0.0, 0.13], atol=1e-9)
+    np.testing.assert_allclose(normals[:3], [[0, 1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-9)
+    assert np.isnan(hits[3:]).all() and np.isnan(normals[3:]).all()
+
+
+def test_ray_caster_matches_trimesh_on_a_moved_mesh():
+    mesh = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
+    mesh.apply_translation([0.01, 0.0, 0.02])
+    T = _pose([0.4, -0.2, 0.9], [0.03, -0.02, 0.01])
+    rng = np.random.default_rng(0)
+    origins = rng.uniform(-0.3, 0.3, (400, 3))
+    targets = T[:3, 3] + rng.normal(0.0, 0.03, (400, 3))
+    rays = np.hstack([origins, targets - origins])
+    hits, normals = RayCaster(mesh).cast(rays, T)
+    moved = mesh.copy()
+    moved.apply_transform(T)
+    loc, index, tri = moved.ray.intersects_location(rays[:, :3], rays[:, 3:], multiple_hits=False)
+    expected = np.full((400, 3), np.nan)
+    expected[index] = loc
+    expected_normals = np.full((400, 3), np.nan)
+    expected_normals[index] = moved.face_normals[tri]
+    assert np.isfinite(hits).all(axis=1).sum() > 200
+    np.testing.assert_allclose(hits, expected, atol=1e-9)
+    np.testing.assert_allclose(normals, expected_normals, atol=1e-9)
+
+
+def test_hypothetical_contacts_drop_grazing_and_edge_hits():
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.05)
+    caster = RayCaster(sphere)
+    # along -z at lateral offsets b: cos(incidence) = sqrt(1 - (b / r)^2) = 0.92, 0.6, 0.2
+    rays = np.array([[b, 0.0, 0.3, 0.0, 0.0, -1.0] for b in (0.02, 0.04, 0.049)])
+    plain = hypothetical_contacts(caster, rays, np.eye(4))
+    assert np.isfinite(plain).all()
+    strict = hypothetical_contacts(caster, rays, np.eye(4), min_incidence_cos=0.3)
+    assert np.isfinite(strict[:2]).all() and np.isnan(strict[2]).all()
+    np.testing.assert_array_equal(strict[:2], plain[:2])
+    # a box face hit 5 mm from an edge survives a 4 mm sideways shift but not a 1 cm one
+    box = RayCaster(trimesh.creation.box(extents=[0.1, 0.1, 0.1]))
+    edge = np.array([[0.045, 0.0, 0.3, 0.0, 0.0, -1.0], [0.0, 0.0, 0.3, 0.0, 0.0, -1.0]])
+    assert np.isfinite(hypothetical_contacts(box, edge, np.eye(4), hit_offset=0.004)).all()
+    robust = hypothetical_contacts(box, edge, np.eye(4), hit_offset=0.01)
+    assert np.isnan(robust[0]).all() and np.isfinite(robust[1]).all()
+
+
+def test_ray_caster_rejects_bad_shapes():
+    caster = RayCaster(trimesh.creation.box())
+    with pytest.raises(ValueError, match=r"\(C, 6\)"):
+        caster.cast(np.zeros((3, 5)), np.eye(4))
+    with pytest.raises(ValueError, match="4x4"):
+        caster.cast(np.zeros((3, 6)), np.eye(3))
+
+
+def test_align_signs_puts_quaternions_on_the_reference_hemisphere():
+    ref = np.array([0.5, 0.5, 0.5, 0.5])
+    q = np.array([[0.5, 0.5, 0.5, 0.5], [-0.5, -0.5, -0.5, -0.5], [-1.0, 0.0, 0.0, 0.0]])
+    out = align_signs(q, ref)
+    np.testing.assert_array_equal(out[:2], [ref, ref])
+    np.testing.assert_array_equal(out[2], [1.0, 0.0, 0.0, 0.0])
+    assert (out @ ref >= 0).all()
+
+
+# --------------------------------------------------------------------------- lookahead scoring
+BOX = trimesh.creation.box(extents=[0.2, 0.1, 0.06])  # long along x, flat along z
+LINE = np.array([[x, 0.0, 0.03] for x in (-0.08, -0.03, 0.02, 0.07)])  # contacts on one line
+
+
+@pytest.fixture(scope="module")
+def line_filter():
+    """A TIQF that has seen only collinear contacts (along x on the top face): rotation about that
+    line is unconstrained, every other direction is pinned down."""
+    model, _ = trimesh.sample.sample_surface_even(BOX, 3000, seed=np.random.default_rng(0))
+    filt = TIQF(model, np.eye(4), noise_std=0.001)
+    filt.update(LINE)
+    return filt
+
+
+# Candidate rays, all from outside the box; expected ranking by how far the hit lies from the line.
+LINE_RAYS = np.array(
+    [
+        [0.05, 0.0, 0.3, 0.0, 0.0, -1.0],  # 0: top face, on the contact line: no new information
+        [0.3, 0.3, 0.3, 0.0, 0.0, 1.0],  # 1: misses
+        [0.0, 0.01, 0.3, 0.0, 0.0, -1.0],  # 2: top face, 1 cm beside the line
+        [0.0, 0.3, -0.02, 0.0, -1.0, 0.0],  # 3: side face, 5.4 cm from the line: the best
+        [-0.05, 0.0, 0.3, 0.0, 0.0, -1.0],  # 4: on the line again
+        [0.3, 0.0, 0.03, -1.0, 0.0, 0.0],  # 5: end face, on the line's extension
+    ]
+)
+
+
+@pytest.mark.parametrize("criterion", CRITERIA)
+def test_the_ray_that_constrains_the_free_rotation_wins(line_filter, criterion):
+    hits, _ = RayCaster(BOX).cast(LINE_RAYS, line_filter.pose)
+    assert np.isnan(hits[1]).all() and np.isfinite(np.delete(hits, 1, axis=0)).all()
+    cov_before = line_filter.cov.copy()
+    scores = lookahead_scores(line_filter, hits, criterion)
+    np.testing.assert_array_equal(line_filter.cov, cov_before)  # the lookahead changed nothing
+    assert scores[1] == -np.inf
+    assert int(np.argmax(scores)) == 3
+    assert scores[3] > scores[2]  # the farther off the line, the better
+    if criterion != "fisher":
+        # A hit 1 cm off the line beats repeating a touch on it. Not for the Fisher divergence:
+        # it weighs precision changes in absolute terms (units 1/var), so refining the pinned
+        # directions outweighs a 1 cm lever arm on the free one (measured: 0.054 vs 0.007).
+        assert scores[2] > max(scores[0], scores[4])
+
+
+def test_score_posteriors_treats_q_and_minus_q_alike(line_filter):
+    hits, _ = RayCaster(BOX).cast(LINE_RAYS[[0, 2, 3]], line_filter.pose)
+    means, covs = line_filter.lookahead(hits)
+    flipped = means * np.array([1.0, -1.0, 1.0])[:, None]
+    for criterion in CRITERIA:
+        a = score_posteriors(means, covs, line_filter.mean, line_filter.cov, criterion)
+        b = score_posteriors(flipped, covs, line_filter.mean, line_filter.cov, criterion)
+        np.testing.assert_allclose(a, b, rtol=1e-12)
+
+
+def test_unknown_criterion_names_the_choices(line_filter):
+    with pytest.raises(ValueError, match="'entropy'"):
+        score_posteriors(np.zeros((1, 4)), np.eye(4)[None], np.zeros(4), np.eye(4), "entropy")
