@@ -1,0 +1,22 @@
+"""TactilePose simulation: MuJoCo scene, probe touches and the Gymnasium env ``TactilePose-v0``.
+
+``import envs`` registers ``TactilePose-v0``; ``gymnasium.make("envs:TactilePose-v0")`` imports this
+package itself. ``MUJOCO_GL`` defaults to ``egl`` (headless offscreen rendering) unless set already.
+"""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
+
+from gymnasium.envs.registration import register, registry  # noqa: E402
+
+ENV_ID = "TactilePose-v0"
+
+if ENV_ID not in registry:
+    register(
+        id=ENV_ID,
+        entry_point="envs.tactile_pose_env:TactilePoseEnv",
+        max_episode_steps=30,
+    )
+
+__all__ = ["ENV_ID"]

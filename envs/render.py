@@ -1,0 +1,149 @@
+"""Offscreen rendering of the scene with the paper's Fig. 1 overlays.
+
+:class:`SceneRenderer` creates its ``mujoco.Renderer`` (an OpenGL context: EGL on headless machines)
+lazily on the first :meth:`SceneRenderer.render`, so envs that never render never touch OpenGL.
+Overlays: the estimate (green) and initial (blue) ghosts are the mocap bodies ``ghost_estimate`` /
+``ghost_initial`` of the scene, shown by giving their geoms a non-zero alpha; rays (blue segments)
+and contact points (black spheres) are extra geoms appended to the ``mjvScene`` after
+``update_scene``.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from envs.scene import CAMERAS, ESTIMATE_RGBA, GHOSTS, INITIAL_RGBA
+
+RAY_RGBA = np.array([0.10, 0.30, 0.95, 1.0], dtype=np.float32)
+POINT_RGBA = np.array([0.0, 0.0, 0.0, 1.0], dtype=np.float32)
+RAY_WIDTH = 0.0015  # m, radius of the capsule drawn for a ray
+RAY_LENGTH = 0.3  # m, drawn length of a ray that misses the object's bounding sphere
+POINT_RADIUS = 0.005  # m
+
+
+def _as_transform(name: str, value) -> np.ndarray | None:
+    """Validate an optional 4x4 homogeneous transform."""
+    if value is None:
+        return None
+    T = np.asarray(value, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"{name} must be None or a finite 4x4 T_world_object, got {value!r}")
+    return T
+
+
+def _as_rays(rays) -> np.ndarray:
+    """(R, 2, 3) array of (origin, unit direction) from (origin, direction) pairs or (6,) arrays."""
+    out = []
+    for ray in rays:
+        r = np.asarray(np.concatenate([np.ravel(part) for part in ray]), dtype=float)
+        norm = np.linalg.norm(r[3:]) if r.shape == (6,) else 0.0
+        if r.shape != (6,) or not np.all(np.isfinite(r)) or norm == 0.0:
+            raise ValueError(
+                f"each ray must be a finite (origin (3,), nonzero direction (3,)), got {ray!r}"
+            )
+        out.append([r[:3], r[3:] / norm])
+    return np.asarray(out, dtype=float).reshape(-1, 2, 3)
+
+
+def _as_points(points) -> np.ndarray:
+    """(N, 3) array of finite world points."""
+    p = np.asarray(points, dtype=float)
+    if p.size == 0:
+        return np.zeros((0, 3))
+    if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
+        raise ValueError(f"points must be a finite (N, 3) array, got shape {p.shape}")
+    return p
+
+
+class SceneRenderer:
+    """Renders ``model`` / ``data`` offscreen to uint8 (height, width, 3) frames.
+
+    Args:
+        model: the compiled scene (``envs.scene``); its ghost geoms' alpha is set here.
+        width, height: frame size (pixels); must fit the model's offscreen buffer.
+        camera: name of the default camera (one of ``envs.scene.CAMERAS``).
+    """
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int, camera: str = "overview"):
+        if camera not in CAMERAS:
+            raise ValueError(f"camera={camera!r}: expected one of {CAMERAS}")
+        self.model, self.width, self.height, self.camera = model, int(width), int(height), camera
+        self._renderer: mujoco.Renderer | None = None
+        ids = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"ghost_{n}") for n in GHOSTS}
+        self._ghost_mocap = {n: int(model.body_mocapid[i]) for n, i in ids.items()}
+        self._ghost_geom = {
+            n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"ghost_{n}_visual")
+            for n in GHOSTS
+        }
+        self._ghost_alpha = {"estimate": ESTIMATE_RGBA[3], "initial": INITIAL_RGBA[3]}
+        #: (centre (3,), radius) of the object's bounding sphere (m): rays are drawn up to its far
+        #: side; the env sets it at reset.
+        self.object_sphere = (np.zeros(3), 0.0)
+        self.set_overlay()
+
+    def set_overlay(self, estimate=None, initial=None, rays=(), points=()) -> None:
+        """What later renders draw; see ``TactilePoseEnv.set_overlay``."""
+        ghosts = {
+            "estimate": _as_transform("estimate", estimate),
+            "initial": _as_transform("initial", initial),
+        }
+        self._rays, self._points = _as_rays(rays), _as_points(points)
+        self._ghosts = ghosts
+        for name, T in ghosts.items():
+            self.model.geom_rgba[self._ghost_geom[name], 3] = (
+                0.0 if T is None else self._ghost_alpha[name]
+            )
+
+    def render(self, data: mujoco.MjData, camera: str | None = None) -> np.ndarray:
+        """Frame (height, width, 3) uint8 of the current state from ``camera`` (default camera)."""
+        camera = self.camera if camera is None else camera
+        if camera not in CAMERAS:
+            raise ValueError(f"camera={camera!r}: expected one of {CAMERAS}")
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(
+                self.model, height=self.height, width=self.width, max_geom=self.model.ngeom + 2000
+            )
+        for name, T in self._ghosts.items():
+            if T is not None:
+                mocap = self._ghost_mocap[name]
+                data.mocap_pos[mocap] = T[:3, 3]
+                mujoco.mju_mat2Quat(data.mocap_quat[mocap], np.ascontiguousarray(T[:3, :3]).ravel())
+        # Positions of the current qpos / mocap poses; the next mj_step recomputes all of it.
+        mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_camlight(self.model, data)
+        self._renderer.update_scene(data, camera=camera)
+        self._add_overlay_geoms(self._renderer.scene)
+        return self._renderer.render()
+
+    def _add_overlay_geoms(self, scene: mujoco.MjvScene) -> None:
+        eye, size = np.eye(3).ravel(), np.zeros(3)
+        needed = len(self._rays) + len(self._points)
+        if scene.ngeom + needed > scene.maxgeom:
+            raise ValueError(
+                f"overlay of {len(self._rays)} rays + {len(self._points)} points exceeds the "
+                f"scene's {scene.maxgeom - scene.ngeom} free geoms"
+            )
+        center, radius = self.object_sphere
+        for origin, direction in self._rays:
+            # Up to where the ray leaves the bounding sphere; RAY_LENGTH if it misses the sphere.
+            b = direction @ (center - origin)
+            disc = b * b - (center - origin) @ (center - origin) + radius * radius
+            length = b + np.sqrt(disc) if disc > 0.0 and b + np.sqrt(disc) > 0.0 else RAY_LENGTH
+            geom = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, size, origin, eye, RAY_RGBA)
+            mujoco.mjv_connector(
+                geom, mujoco.mjtGeom.mjGEOM_CAPSULE, RAY_WIDTH, origin, origin + length * direction
+            )
+            scene.ngeom += 1
+        point_size = np.array([POINT_RADIUS, 0.0, 0.0])
+        for p in self._points:
+            geom = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, point_size, p, eye, POINT_RGBA)
+            scene.ngeom += 1
+
+    def close(self) -> None:
+        """Free the OpenGL context (rendering again recreates it)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,265 @@
+"""MJCF composition of the TactilePose scene with ``dm_control.mjcf``.
+
+The scene holds, all named:
+
+- ``object``: a static body (no joint) carrying the object's visual mesh (geom ``object_visual``,
+  class ``visual``: group 2, no contact, drawn red-ish as the ground truth in the paper's Fig. 1)
+  and its convex collision hulls (geoms ``object_collision_NN``, class ``collision``: group 3).
+  The env places it at each episode's true pose by writing ``model.body_pos`` / ``model.body_quat``.
+- ``probe_base``: a mocap body placed at the ray origin with its local +z along the ray (parked
+  0.22 m above the origin, pointing down, after a reset).
+- ``probe_finger``: the finger, a child of the base on the slide joint ``probe_slide`` (axis +z,
+  travel in m), driven by the integrated-velocity servo ``probe_drive`` (ctrl = setpoint speed,
+  m/s; activation = setpoint travel, m, clamped to [0, travel_limit]). Its only collision geom is
+  the spherical tip ``probe_tip``; the capsule shaft ``probe_shaft`` trails along the ray inside the
+  tip's swept volume, so it is visual only (it cannot touch first on an approach).
+- ``ghost_estimate`` / ``ghost_initial``: mocap bodies with visual-only copies of the object mesh
+  for the overlays (green / blue, translucent; alpha 0 while hidden).
+- lights ``key_light``, ``fill_light`` and cameras ``overview`` (default), ``front``, ``side``,
+  ``top``, all aimed at the world origin (the object's nominal position).
+- sensors ``probe_travel`` (m), ``probe_velocity`` (m/s), ``probe_drive_force`` (N).
+
+Gravity is off: the object is fixed and the probe is driven, so weight plays no role.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+OBJECT_RGBA = (0.85, 0.32, 0.28, 1.0)  # ground truth: red-ish (paper Fig. 1)
+ESTIMATE_RGBA = (0.15, 0.75, 0.25, 0.45)  # estimate ghost: green, translucent
+INITIAL_RGBA = (0.20, 0.35, 0.95, 0.45)  # initial (prior) ghost: blue, translucent
+TIP_RGBA = (0.95, 0.65, 0.10, 1.0)
+SHAFT_RGBA = (0.55, 0.55, 0.60, 1.0)
+CAMERAS = ("overview", "front", "side", "top")
+GHOSTS = ("estimate", "initial")
+
+_SHAFT_LENGTH = 0.2  # m, visual shaft behind the tip
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneConfig:
+    """Physical parameters of the scene.
+
+    Attributes:
+        tip_radius: radius of the spherical fingertip (m).
+        travel_limit: longest travel of the finger along the ray (m).
+        max_speed: largest setpoint speed the drive accepts (m/s).
+        finger_mass: moving mass of the finger (kg).
+        drive_stiffness: stiffness ``kp`` of the finger's position servo (N/m), critically
+            damped; with the finger mass, omega = sqrt(kp / m) = 100 rad/s, omega * timestep = 0.5
+            (explicit stiffness, stable), and the finger lags 2 / omega * speed behind its setpoint.
+        timestep: physics timestep (s); contacts get MuJoCo's stiffest stable time constant,
+            ``solref[0]`` = 2 timesteps.
+        width, height: largest offscreen frame size the model must support (pixels).
+        multisamples: offscreen anti-aliasing samples; 0 by default, as with Mesa's CPU renderer
+            (llvmpipe) 4 samples cut the frame rate from ~70 to ~30 frames per CPU-second.
+    """
+
+    tip_radius: float = 0.004
+    travel_limit: float = 1.0
+    max_speed: float = 1.0
+    finger_mass: float = 0.01
+    drive_stiffness: float = 100.0
+    timestep: float = 0.005
+    width: int = 640
+    height: int = 480
+    multisamples: int = 0
+
+
+def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Quaternion (w, x, y, z) of a MuJoCo camera at ``position`` (3,) looking at ``target`` (3,),
+    world z up (a camera looks along its local -z with local +y up)."""
+    back = position - target
+    back = back / np.linalg.norm(back)  # camera +z points away from the target
+    right = np.cross([0.0, 0.0, 1.0], back)
+    if np.linalg.norm(right) < 1e-9:  # looking straight down: pick world x as "right"
+        right = np.array([1.0, 0.0, 0.0])
+    right = right / np.linalg.norm(right)
+    up = np.cross(back, right)
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.column_stack([right, up, back]).ravel())
+    return quat
+
+
+def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
+    """Compose the MJCF model of ``asset`` (an ``envs.objects.ObjectAsset``) with the probe.
+
+    Args:
+        asset: the object; uses ``visual_mesh_path`` and ``collision_mesh_paths``.
+        config: physical parameters.
+    Returns:
+        the ``mjcf.RootElement``; compile with :func:`compile_scene`.
+    """
+    root = mjcf.RootElement(model="tactile_pose")
+    root.compiler.angle = "radian"
+    root.option.timestep = config.timestep
+    root.option.gravity = (0.0, 0.0, 0.0)
+    root.option.integrator = "implicitfast"
+    getattr(root.visual, "global").offwidth = max(640, int(config.width))
+    getattr(root.visual, "global").offheight = max(480, int(config.height))
+    root.visual.quality.offsamples = int(config.multisamples)
+    root.visual.headlight.ambient = (0.25, 0.25, 0.25)
+    root.visual.headlight.diffuse = (0.35, 0.35, 0.35)
+
+    visual = root.default.add("default", dclass="visual")
+    visual.geom.set_attributes(contype=0, conaffinity=0, group=2, density=0)
+    collision = root.default.add("default", dclass="collision")
+    collision.geom.set_attributes(
+        contype=1,
+        conaffinity=1,
+        group=3,
+        condim=3,
+        friction=(0.3, 0.005, 0.0001),
+        solref=(2.0 * config.timestep, 1.0),
+        density=0,
+    )
+
+    root.asset.add("mesh", name="object_visual_mesh", file=str(asset.visual_mesh_path))
+    for i, path in enumerate(asset.collision_mesh_paths):
+        root.asset.add("mesh", name=f"object_collision_mesh_{i:02d}", file=str(path))
+    root.asset.add(
+        "texture",
+        name="skybox",
+        type="skybox",
+        builtin="gradient",
+        rgb1=(0.93, 0.94, 0.96),
+        rgb2=(0.70, 0.74, 0.80),
+        width=64,
+        height=64,
+    )
+
+    world = root.worldbody
+    # No shadows: with nothing but the object in the scene they add little and halve the frame
+    # rate of CPU (llvmpipe) rendering.
+    world.add(
+        "light",
+        name="key_light",
+        pos=(0.6, -0.6, 1.2),
+        dir=(-0.5, 0.5, -1.0),
+        directional=True,
+        castshadow=False,
+    )
+    world.add(
+        "light",
+        name="fill_light",
+        pos=(-0.6, 0.4, 0.8),
+        dir=(0.6, -0.4, -0.8),
+        directional=True,
+        diffuse=(0.35, 0.35, 0.35),
+        castshadow=False,
+    )
+    # Cameras ~0.55 m from the origin: with fovy 45 deg the frame spans ~0.45 m there, so the
+    # object (~0.15 m) fills ~1/3 of its height and ray origins ~0.2 m out stay in view.
+    target = np.zeros(3)
+    for name, pos in zip(
+        CAMERAS,
+        ((0.36, -0.36, 0.24), (0.0, -0.55, 0.06), (0.55, 0.0, 0.06), (0.0, 0.0, 0.6)),
+        strict=True,
+    ):
+        world.add(
+            "camera",
+            name=name,
+            pos=pos,
+            quat=_look_at_quat(np.asarray(pos, float), target),
+            fovy=45.0,
+        )
+
+    obj = world.add("body", name="object")
+    obj.add(
+        "geom",
+        name="object_visual",
+        dclass=visual,
+        type="mesh",
+        mesh="object_visual_mesh",
+        rgba=OBJECT_RGBA,
+    )
+    for i in range(len(asset.collision_mesh_paths)):
+        obj.add(
+            "geom",
+            name=f"object_collision_{i:02d}",
+            dclass=collision,
+            type="mesh",
+            mesh=f"object_collision_mesh_{i:02d}",
+            rgba=(0.5, 0.5, 0.5, 0.5),
+        )
+
+    for ghost, rgba in zip(GHOSTS, (ESTIMATE_RGBA, INITIAL_RGBA), strict=True):
+        body = world.add("body", name=f"ghost_{ghost}", mocap=True)
+        body.add(
+            "geom",
+            name=f"ghost_{ghost}_visual",
+            dclass=visual,
+            type="mesh",
+            mesh="object_visual_mesh",
+            rgba=(*rgba[:3], 0.0),  # hidden until set_overlay shows it
+        )
+
+    r = config.tip_radius
+    # Parked above the object, pointing down, until the first touch places it.
+    base = world.add("body", name="probe_base", mocap=True, pos=(0.0, 0.0, 0.22), quat=(0, 1, 0, 0))
+    base.add(
+        "geom",
+        name="probe_base_visual",
+        dclass=visual,
+        type="cylinder",
+        size=(2.5 * r, 0.5 * r),
+        pos=(0.0, 0.0, -_SHAFT_LENGTH - r),
+        rgba=SHAFT_RGBA,
+    )
+    finger = base.add("body", name="probe_finger")
+    finger.add(
+        "inertial", pos=(0.0, 0.0, 0.0), mass=config.finger_mass, diaginertia=(1e-6, 1e-6, 1e-6)
+    )
+    finger.add(
+        "joint",
+        name="probe_slide",
+        type="slide",
+        axis=(0.0, 0.0, 1.0),
+        limited=True,
+        range=(-0.01, config.travel_limit + 0.01),
+    )
+    finger.add(
+        "geom",
+        name="probe_tip",
+        dclass=collision,
+        type="sphere",
+        size=(r,),
+        rgba=TIP_RGBA,
+    )
+    finger.add(
+        "geom", name="probe_tip_visual", dclass=visual, type="sphere", size=(r,), rgba=TIP_RGBA
+    )
+    finger.add(
+        "geom",
+        name="probe_shaft",
+        dclass=visual,
+        type="capsule",
+        fromto=(0.0, 0.0, -_SHAFT_LENGTH, 0.0, 0.0, -r),
+        size=(0.6 * r,),
+        rgba=SHAFT_RGBA,
+    )
+    finger.add("site", name="probe_tip_site", type="sphere", size=(r,), group=4)
+
+    root.actuator.add(
+        "intvelocity",
+        name="probe_drive",
+        joint="probe_slide",
+        kp=config.drive_stiffness,
+        dampratio=1.0,
+        ctrlrange=(-config.max_speed, config.max_speed),
+        actrange=(0.0, config.travel_limit),
+    )
+    root.sensor.add("jointpos", name="probe_travel", joint="probe_slide")
+    root.sensor.add("jointvel", name="probe_velocity", joint="probe_slide")
+    root.sensor.add("actuatorfrc", name="probe_drive_force", actuator="probe_drive")
+    return root
+
+
+def compile_scene(root: mjcf.RootElement) -> mujoco.MjModel:
+    """Compile the composed scene into a raw ``mujoco.MjModel`` (meshes passed as assets)."""
+    return mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())

@@ -1,0 +1,333 @@
+"""The Gymnasium environment ``TactilePose-v0`` (see :class:`TactilePoseEnv`)."""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Callable
+
+import gymnasium
+import mujoco
+import numpy as np
+from gymnasium import spaces, utils
+from scipy.spatial.transform import Rotation
+
+from envs.objects import resolve_object
+from envs.probe import Probe, ProbeSettings
+from envs.render import SceneRenderer
+from envs.scene import CAMERAS, SceneConfig, build_scene, compile_scene
+
+WORKSPACE_HALF = 0.5  # m: the workspace is the cube [-0.5, 0.5]^3
+_NOISE_BOUND_SIGMAS = 50.0  # the point space reaches 50 sigma beyond the workspace
+
+
+def _is_real(value) -> bool:
+    """A real number (Python or NumPy), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def _wxyz(rotation: Rotation) -> np.ndarray:
+    """(4,) quaternion (w, x, y, z) of a scipy rotation (scipy stores x, y, z, w)."""
+    return np.roll(rotation.as_quat(), 1)
+
+
+class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
+    r"""Active tactile pose estimation: a probe finger touches an object fixed at an unknown pose.
+
+    ## Description
+    A MuJoCo scene holds an object (the Stanford bunny by default) fixed in space at an unknown
+    true pose and a probe finger: a capsule with a spherical tip on a slide joint, driven by a
+    servo.
+    Each step the agent chooses a ray; the probe's base is placed at the ray origin, the finger
+    physically drives along the ray (a guarded move: fast in free space, slow near the object)
+    until its summed contact normal force reaches ``force_threshold`` or it has reached its
+    ``travel_limit`` or passed the object's bounding sphere, then retracts. The env returns the
+    contact read from MuJoCo's contacts (noisy point, normal, peak force). This is the setting of
+    Murali & Kaboli, "Comparison of Information-Gain Criteria for Action Selection" (§III).
+
+    ## Action Space
+    `Box(low, high, (6,), float64)`: a ray. The direction need not be normalized.
+
+    | Num | Action                 | Min  | Max | Unit |
+    |-----|------------------------|------|-----|------|
+    | 0-2 | ray origin x, y, z     | -0.5 | 0.5 | m (world) |
+    | 3-5 | ray direction x, y, z  | -1   | 1   | any nonzero length (normalized) |
+
+    `ValueError` (naming the value) for: a wrong shape, a non-finite value, a zero direction, an
+    origin outside the workspace cube, or an origin inside the object (at its true pose, tested on
+    the reference surface). The Box contains such origins (the object is at an unknown pose, so the
+    valid set cannot be a fixed space); they make up vol(object) / 1 m³ of it, 0.08 % for the bunny.
+
+    ## Observation Space
+    `Dict`:
+
+    | Key          | Shape | Min | Max | Meaning                                            | Unit |
+    |--------------|-------|-----|-----|----------------------------------------------------|------|
+    | `contact`    | ()    | 0   | 1   | `Discrete(2)`: 1 if the force threshold was met    | -    |
+    | `point`      | (3,)  | -b  | b   | contact point + noise (`noise_std` per axis); or 0 | m    |
+    | `normal`     | (3,)  | -1  | 1   | unit outward surface normal at the contact; or 0   | -    |
+    | `force`      | (1,)  | 0   | 1e6 | peak summed contact normal force of the touch      | N    |
+    | `prior_pose` | (7,)  | -p  | p   | prior [x, y, z, qw, qx, qy, qz], fixed per episode | m, - |
+
+    Points are in the world frame. b = 0.5 + 50 `noise_std` (exceeded with probability < 1e-500),
+    p = 1 + `prior_translation_range`.
+
+    ## Info
+    `object_pose` (7,) true pose [x, y, z, qw, qx, qy, qz]; `true_point` (3,) noise-free contact
+    point on the object surface (m, NaN if none); `travel` probe travel along the ray (m);
+    `sim_time` simulated duration of the touch, approach + retract (s); `touches` steps so far.
+
+    ## Rewards
+    `-sim_time` of the touch: touches cost time, which is why they should be chosen well.
+
+    ## Starting State
+    `reset(seed=...)` draws, from `self.np_random` only: the true pose, upright at the world origin
+    with a uniform yaw in [-pi, pi); then the prior = truth composed with an offset: translation
+    uniform in +-`prior_translation_range` per world axis, rotation `R_offset @ R_true` with
+    `R_offset` from xyz Euler angles uniform in +-`prior_rotation_range_deg`.
+
+    ## Episode End
+    `terminated` is always False; the TimeLimit wrapper truncates after 30 touches (registration).
+
+    ## Arguments
+    | Argument | Default | Meaning |
+    |----------|---------|---------|
+    | `object` | `"bunny"` | bundled name, or path to a mesh file / asset dir (`envs.objects`) |
+    | `noise_std` | 0.005 | std. dev. of the noise on `point`, per axis (m) |
+    | `prior_translation_range` | 0.05 | prior offset, uniform +- per axis (m) |
+    | `prior_rotation_range_deg` | 30.0 | prior offset, uniform +- per Euler axis (deg) |
+    | `render_mode` | None | None or `"rgb_array"` |
+    | `width`, `height` | 640, 480 | frame size (pixels) |
+    | `camera` | `"overview"` | default camera: `overview`, `front`, `side`, `top` |
+    | `probe_speed` | 0.25 | finger speed near the object, i.e. contact speed (m/s) |
+    | `approach_speed` | 1.0 | finger speed in free space and for the retract (m/s) |
+    | `force_threshold` | 1.0 | summed normal force that ends the approach (N) |
+    | `travel_limit` | 1.0 | longest travel along the ray (m) |
+    | `tip_radius` | 0.004 | radius of the spherical fingertip (m) |
+    | `standoff` | 0.02 | slow-down distance outside the object's bounding sphere (m) |
+
+    Physics: timestep 5 ms, implicitfast integrator, no gravity; see `envs.probe` for the guarded
+    move and how the contact point is corrected onto the surface, `envs.scene` for the model.
+
+    ## Rendering
+    `render()` returns uint8 (height, width, 3) through MuJoCo's offscreen renderer (EGL when
+    headless), created on first use and freed by `close()`. `set_overlay` adds the paper's Fig. 1
+    overlays; `set_frame_callback` streams frames while the probe moves (videos).
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        object: str = "bunny",
+        noise_std: float = 0.005,
+        prior_translation_range: float = 0.05,
+        prior_rotation_range_deg: float = 30.0,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "overview",
+        probe_speed: float = 0.25,
+        approach_speed: float = 1.0,
+        force_threshold: float = 1.0,
+        travel_limit: float = 1.0,
+        tip_radius: float = 0.004,
+        standoff: float = 0.02,
+    ):
+        utils.EzPickle.__init__(
+            self, object, noise_std, prior_translation_range, prior_rotation_range_deg,
+            render_mode, width, height, camera, probe_speed, approach_speed, force_threshold,
+            travel_limit, tip_radius, standoff,
+        )  # fmt: skip
+        for name, value, strict in (
+            ("noise_std", noise_std, False),
+            ("prior_translation_range", prior_translation_range, False),
+            ("prior_rotation_range_deg", prior_rotation_range_deg, False),
+            ("tip_radius", tip_radius, True),
+            ("travel_limit", travel_limit, True),
+        ):
+            ok = _is_real(value) and math.isfinite(value) and (value > 0 if strict else value >= 0)
+            if not ok:
+                raise ValueError(
+                    f"{name}={value!r}: expected a finite number {'>' if strict else '>='} 0"
+                )
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
+        for name, value in (("width", width), ("height", height)):
+            if not (isinstance(value, int | np.integer) and 0 < value <= 8192):
+                raise ValueError(
+                    f"{name}={value!r}: expected an integer number of pixels in 1..8192"
+                )
+        if camera not in CAMERAS:
+            raise ValueError(f"camera={camera!r}: expected one of {CAMERAS}")
+        settings = ProbeSettings(probe_speed, approach_speed, force_threshold, standoff)
+
+        self.asset = resolve_object(object)
+        self.object_mesh = self.asset.reference_mesh
+        self.noise_std = float(noise_std)
+        self.prior_translation_range = float(prior_translation_range)
+        self.prior_rotation_range = math.radians(prior_rotation_range_deg)
+        self.render_mode = render_mode
+        config = SceneConfig(
+            tip_radius=float(tip_radius),
+            travel_limit=float(travel_limit),
+            max_speed=max(settings.probe_speed, settings.approach_speed),
+            width=int(width),
+            height=int(height),
+        )
+        self.model = compile_scene(build_scene(self.asset, config))
+        self.data = mujoco.MjData(self.model)
+        self.probe = Probe(self.model, self.data, settings)
+        self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
+        # Bounding sphere of the object about its frame origin (m).
+        self._object_radius = float(np.linalg.norm(self.object_mesh.vertices, axis=1).max())
+        self._renderer = SceneRenderer(self.model, int(width), int(height), camera)
+        self._frame_callback: Callable[[np.ndarray], None] | None = None
+        self._frame_dt = 1.0 / 30.0
+
+        point_bound = WORKSPACE_HALF + _NOISE_BOUND_SIGMAS * self.noise_std
+        pose_bound = 1.0 + self.prior_translation_range
+        self.action_space = spaces.Box(
+            low=np.array([-WORKSPACE_HALF] * 3 + [-1.0] * 3),
+            high=np.array([WORKSPACE_HALF] * 3 + [1.0] * 3),
+            dtype=np.float64,
+        )
+        self.observation_space = spaces.Dict(
+            {
+                "contact": spaces.Discrete(2),
+                "point": spaces.Box(-point_bound, point_bound, (3,), np.float64),
+                "normal": spaces.Box(-1.0, 1.0, (3,), np.float64),
+                "force": spaces.Box(0.0, 1e6, (1,), np.float64),
+                "prior_pose": spaces.Box(-pose_bound, pose_bound, (7,), np.float64),
+            }
+        )
+        self._pose = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+        self._prior = self._pose.copy()
+        self._rot = np.eye(3)
+        self._touches = 0
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        yaw = rng.uniform(-math.pi, math.pi)
+        true_rot = Rotation.from_rotvec([0.0, 0.0, yaw])
+        d_pos = rng.uniform(-self.prior_translation_range, self.prior_translation_range, 3)
+        d_euler = rng.uniform(-self.prior_rotation_range, self.prior_rotation_range, 3)
+        prior_rot = Rotation.from_euler("xyz", d_euler) * true_rot  # R_prior = R_offset R_true
+        pos = np.zeros(3)
+        self._pose = np.concatenate([pos, _wxyz(true_rot)])
+        self._prior = np.concatenate([pos + d_pos, _wxyz(prior_rot)])
+        self._rot = true_rot.as_matrix()
+        self.model.body_pos[self._object_body] = self._pose[:3]
+        self.model.body_quat[self._object_body] = self._pose[3:]
+        self.probe.set_object_sphere(self._pose[:3], self._object_radius)
+        self._renderer.object_sphere = (self._pose[:3].copy(), self._object_radius)
+        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_forward(self.model, self.data)
+        self._touches = 0
+        zeros = np.zeros(3)
+        return self._obs(False, zeros, zeros, 0.0), self._info(np.full(3, np.nan), 0.0, 0.0)
+
+    def step(self, action):
+        origin, direction = self._validate(action)
+        on_frame = None
+        if self._frame_callback is not None:
+            callback, renderer, data = self._frame_callback, self._renderer, self.data
+
+            def on_frame() -> None:
+                callback(renderer.render(data))
+
+        touch = self.probe.touch(origin, direction, on_frame, self._frame_dt)
+        self._touches += 1
+        noise = self.np_random.normal(0.0, self.noise_std, 3)  # drawn every step: one stream
+        if touch.contact:
+            obs = self._obs(True, touch.point + noise, touch.normal, touch.force)
+        else:
+            obs = self._obs(False, np.zeros(3), np.zeros(3), touch.force)
+        info = self._info(touch.point.copy(), touch.travel, touch.sim_time)
+        return obs, -touch.sim_time, False, False, info
+
+    def _validate(self, action) -> tuple[np.ndarray, np.ndarray]:
+        """(origin (3,), unit direction (3,)) of a valid action, else ValueError."""
+        try:
+            a = np.array(action, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"action {action!r}: expected 6 numbers (origin, direction)") from err
+        if a.shape != (6,):
+            raise ValueError(
+                f"action of shape {a.shape}: expected (6,) = origin (3,) + direction (3,)"
+            )
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action {a.tolist()}: expected finite values")
+        origin, direction = a[:3], a[3:]
+        norm = float(np.linalg.norm(direction))
+        if norm == 0.0:
+            raise ValueError(f"ray direction {direction.tolist()}: expected a nonzero vector")
+        if np.any(np.abs(origin) > WORKSPACE_HALF):
+            raise ValueError(
+                f"ray origin {origin.tolist()} m: expected inside the workspace [-0.5, 0.5]^3 m"
+            )
+        local = self._rot.T @ (origin - self._pose[:3])  # object frame
+        if local @ local < self._object_radius**2 and self.object_mesh.contains(local[None])[0]:
+            raise ValueError(f"ray origin {origin.tolist()} m: expected outside the object")
+        return origin, direction / norm
+
+    def _obs(self, contact: bool, point, normal, force: float) -> dict:
+        return {
+            "contact": int(contact),
+            "point": np.asarray(point, dtype=np.float64),
+            "normal": np.asarray(normal, dtype=np.float64),
+            "force": np.array([force], dtype=np.float64),
+            "prior_pose": self._prior.copy(),
+        }
+
+    def _info(self, true_point: np.ndarray, travel: float, sim_time: float) -> dict:
+        return {
+            "object_pose": self._pose.copy(),
+            "true_point": true_point,
+            "travel": float(travel),
+            "sim_time": float(sim_time),
+            "touches": self._touches,
+        }
+
+    # ---------------------------------------------------------------- rendering
+    def render(self):
+        """uint8 (height, width, 3) frame with ``render_mode="rgb_array"``, else None."""
+        if self.render_mode != "rgb_array":
+            return None
+        return self._renderer.render(self.data)
+
+    def set_overlay(self, estimate=None, initial=None, rays=(), points=()) -> None:
+        """Set what later ``render()`` calls draw over the scene (paper Fig. 1 colours).
+
+        Args:
+            estimate: 4x4 T_world_object of the estimate, a green ghost; None hides it.
+            initial: 4x4 T_world_object of the initial estimate, a blue ghost; None hides it.
+            rays: iterable of (origin (3,), direction (3,)) pairs or (6,) arrays (m), blue segments.
+            points: (N, 3) world points (m), e.g. the measured contacts, small black spheres.
+        """
+        self._renderer.set_overlay(estimate=estimate, initial=initial, rays=rays, points=points)
+
+    def set_frame_callback(
+        self, callback: Callable[[np.ndarray], None] | None, fps: float = 30.0
+    ) -> None:
+        """Call ``callback(frame)`` (uint8 (H, W, 3)) every 1/fps s of simulated time during each
+        touch (approach and retract) while set; None stops it. Needs ``render_mode="rgb_array"``."""
+        if callback is not None:
+            if not callable(callback):
+                raise ValueError(f"callback={callback!r}: expected a callable or None")
+            if self.render_mode != "rgb_array":
+                raise ValueError(
+                    f"frame callback needs render_mode='rgb_array', env has {self.render_mode!r}"
+                )
+            if not (_is_real(fps) and math.isfinite(fps) and fps > 0):
+                raise ValueError(f"fps={fps!r}: expected a finite frame rate > 0 (1/s)")
+            self._frame_dt = 1.0 / float(fps)
+        self._frame_callback = callback
+
+    def close(self) -> None:
+        self._renderer.close()

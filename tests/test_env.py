@@ -1,0 +1,279 @@
+"""TactilePose-v0: registration, Gymnasium API, determinism, contacts, misses, bad actions."""
+
+import functools
+import pickle
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+import trimesh
+from gymnasium.utils import env_checker
+from scipy.spatial.transform import Rotation
+
+import envs  # noqa: F401  (registers TactilePose-v0)
+from envs.objects import resolve_object
+from envs.tactile_pose_env import TactilePoseEnv
+
+OBS_KEYS = {"contact", "point", "normal", "force", "prior_pose"}
+INFO_KEYS = {"object_pose", "true_point", "travel", "sim_time", "touches"}
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = gymnasium.make("TactilePose-v0")
+    yield e
+    e.close()
+
+
+def pose_matrix(pose):
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat(np.roll(pose[3:], -1)).as_matrix()
+    T[:3, 3] = pose[:3]
+    return T
+
+
+def aimed_rays(mesh, T, n, rng, backoff=0.12):
+    """(n, 6) rays from outside the object, aimed at random surface points of it at pose T."""
+    targets = trimesh.sample.sample_surface(mesh, n, seed=int(rng.integers(1 << 31)))[0]
+    directions = rng.normal(size=(n, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    centre_out = targets / np.linalg.norm(targets, axis=1, keepdims=True)
+    directions = -np.sign(np.sum(directions * centre_out, 1))[:, None] * directions  # inward
+    origins = targets - (np.linalg.norm(mesh.vertices, axis=1).max() + backoff) * directions
+    world = np.hstack([origins @ T[:3, :3].T + T[:3, 3], directions @ T[:3, :3].T])
+    return world
+
+
+def test_registration_and_contract(env):
+    assert env.spec.id == "TactilePose-v0" and env.spec.max_episode_steps == 30
+    other = gymnasium.make("envs:TactilePose-v0")
+    assert other.spec.max_episode_steps == 30
+    other.close()
+    u = env.unwrapped
+    np.testing.assert_array_equal(
+        u.object_mesh.vertices, resolve_object("bunny").reference_mesh.vertices
+    )
+    assert u.object_mesh.is_watertight
+    np.testing.assert_array_equal(u.action_space.low, [-0.5] * 3 + [-1] * 3)
+    np.testing.assert_array_equal(u.action_space.high, [0.5] * 3 + [1] * 3)
+    obs, info = env.reset(seed=0)
+    assert set(obs) == OBS_KEYS and set(info) == INFO_KEYS
+    assert obs in env.observation_space
+
+
+def test_check_env_is_clean(monkeypatch):
+    """Gymnasium's checker, every warning an error.
+
+    One adaptation, of the checker and not of the env: its ``data_equivalence`` compares arrays
+    with ``np.allclose`` without ``equal_nan``, so the contract's NaN ``true_point`` of a miss
+    (check_env's seeded random ray misses the bunny) would never equal itself. We make exactly
+    that comparison NaN-aware; everything else is Gymnasium's own code. The action-space seed
+    makes check_env's unseeded first sample deterministic too.
+    """
+    original = env_checker.data_equivalence
+
+    def nan_aware(data_1, data_2, exact=False):
+        if isinstance(data_1, np.ndarray) and isinstance(data_2, np.ndarray):
+            if data_1.dtype.kind == "f" and data_1.dtype == data_2.dtype:
+                if data_1.shape != data_2.shape:
+                    return False
+                if exact:
+                    return bool(np.array_equal(data_1, data_2, equal_nan=True))
+                return bool(np.allclose(data_1, data_2, rtol=1e-5, atol=1e-5, equal_nan=True))
+        return original(data_1, data_2, exact)
+
+    monkeypatch.setattr(env_checker, "data_equivalence", nan_aware)
+    e = gymnasium.make("TactilePose-v0", render_mode="rgb_array", width=160, height=128)
+    e.action_space.seed(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env_checker.check_env(e.unwrapped)
+    e.close()
+
+
+def rollout(e, seed, actions):
+    obs, info = e.reset(seed=seed)
+    out = [(obs, info, 0.0)]
+    for a in actions:
+        obs, reward, terminated, truncated, info = e.step(a)
+        assert terminated is False
+        out.append((obs, info, reward))
+    return out
+
+
+def assert_same(a, b):
+    for (obs_a, info_a, r_a), (obs_b, info_b, r_b) in zip(a, b, strict=True):
+        assert r_a == r_b
+        for k in OBS_KEYS:
+            np.testing.assert_array_equal(obs_a[k], obs_b[k], strict=True)
+        for k in INFO_KEYS:
+            np.testing.assert_array_equal(info_a[k], info_b[k], strict=True)
+
+
+def test_seeded_determinism(env):
+    _, info = env.reset(seed=11)
+    actions = aimed_rays(
+        env.unwrapped.object_mesh, pose_matrix(info["object_pose"]), 6, np.random.default_rng(2)
+    )
+    first = rollout(env, 11, actions)
+    assert_same(first, rollout(env, 11, actions))  # same env, same seed
+    fresh = gymnasium.make("TactilePose-v0")
+    assert_same(first, rollout(fresh, 11, actions))  # another instance
+    fresh.close()
+    other = rollout(env, 12, actions)
+    assert not np.array_equal(first[0][1]["object_pose"], other[0][1]["object_pose"])
+    assert not np.array_equal(first[0][0]["prior_pose"], other[0][0]["prior_pose"])
+
+
+def test_reset_draws_upright_truth_and_bounded_prior(env):
+    for seed in range(20):
+        obs, info = env.reset(seed=seed)
+        truth, prior = info["object_pose"], obs["prior_pose"]
+        np.testing.assert_array_equal(truth[:3], 0.0)  # at the origin ...
+        assert truth[4] == 0.0 and truth[5] == 0.0  # ... upright: a pure yaw
+        assert np.linalg.norm(truth[3:]) == pytest.approx(1.0)
+        assert np.all(np.abs(prior[:3] - truth[:3]) <= 0.05)
+        R_off = (
+            Rotation.from_quat(np.roll(prior[3:], -1))
+            * Rotation.from_quat(np.roll(truth[3:], -1)).inv()
+        )
+        assert np.all(np.abs(R_off.as_euler("xyz", degrees=True)) <= 30.0 + 1e-9)
+
+
+def test_contacts_lie_on_the_true_surface(env):
+    u = env.unwrapped
+    obs, info = env.reset(seed=5)
+    T = pose_matrix(info["object_pose"])
+    rng = np.random.default_rng(0)
+    rays = aimed_rays(u.object_mesh, T, 60, rng)
+    true_pts, noisy, normals, forces, offsets = [], [], [], [], []
+    for i, a in enumerate(rays):
+        obs, reward, _, _, info = env.step(a)
+        assert info["touches"] == i + 1 and reward == -info["sim_time"] < 0.0
+        if not obs["contact"]:
+            continue
+        true_pts.append(info["true_point"])
+        noisy.append(obs["point"])
+        normals.append(obs["normal"])
+        forces.append(obs["force"][0])
+        # The spherical tip touches one tip radius from its centre.
+        tip_centre = a[:3] + info["travel"] * a[3:] / np.linalg.norm(a[3:])
+        offsets.append(np.linalg.norm(info["true_point"] - tip_centre))
+    assert len(true_pts) >= 50
+    local = (np.asarray(true_pts) - T[:3, 3]) @ T[:3, :3]  # object frame
+    _, dist, tri = trimesh.proximity.closest_point(u.object_mesh, local)
+    # The hulls approximate the reference surface (asset meta: max 3.7 mm along rays).
+    assert np.median(dist) < 0.5e-3 and np.percentile(dist, 90) < 2e-3 and dist.max() < 5e-3
+    cos = np.sum((np.asarray(normals) @ T[:3, :3]) * u.object_mesh.face_normals[tri], axis=1)
+    assert np.median(cos) > 0.98 and np.all(np.linalg.norm(normals, axis=1) == pytest.approx(1.0))
+    np.testing.assert_allclose(offsets, u.probe.tip_radius, atol=1.5e-3)
+    assert min(forces) >= 1.0  # the force threshold
+    err = np.asarray(noisy) - np.asarray(true_pts)
+    assert 0.0035 < err.std() < 0.0065  # noise_std = 5 mm per axis
+    assert np.all(np.abs(err.mean(axis=0)) < 0.003)
+
+
+def test_misses_are_normal_steps(env):
+    _, info = env.reset(seed=3)
+    R = pose_matrix(info["object_pose"])[:3, :3]
+    rng = np.random.default_rng(4)
+    mesh = env.unwrapped.object_mesh
+    # Away from the object, and through its bounding sphere but clear of the surface.
+    actions = [np.array([0.3, 0.0, 0.0, 1.0, 0.0, 0.0])]
+    while len(actions) < 3:
+        a = np.r_[rng.uniform(-0.3, 0.3, 3), rng.normal(size=3)]
+        d = a[3:] / np.linalg.norm(a[3:])
+        s = np.linspace(0.0, 0.6, 150)
+        line = a[:3] + s[:, None] * d
+        if np.min(np.linalg.norm(line, axis=1)) > 0.1 or np.any(np.abs(line[0]) > 0.5):
+            continue
+        local = line @ R
+        if trimesh.proximity.closest_point(mesh, local)[1].min() > 0.012:
+            actions.append(a)
+    for a in actions:
+        obs, reward, terminated, truncated, info = env.step(a)
+        assert obs["contact"] == 0 and obs in env.observation_space
+        np.testing.assert_array_equal(obs["point"], 0.0)
+        np.testing.assert_array_equal(obs["normal"], 0.0)
+        assert np.all(np.isnan(info["true_point"]))
+        assert not terminated and not truncated and reward == -info["sim_time"] <= 0.0
+    assert info["travel"] > 0.0  # the last ones crossed the bounding sphere
+
+
+@pytest.mark.parametrize(
+    "action, fragment",
+    [
+        (np.zeros(5), "(5,)"),
+        (np.zeros((2, 6)), "(2, 6)"),
+        ("not a ray", "not a ray"),
+        ([0.3, 0.0, 0.0, np.nan, 0.0, 0.0], "nan"),
+        ([0.3, np.inf, 0.0, -1.0, 0.0, 0.0], "inf"),
+        ([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], "[0.0, 0.0, 0.0]"),
+        ([0.6, 0.0, 0.0, -1.0, 0.0, 0.0], "0.6"),
+        ([0.0, -0.51, 0.0, 0.0, 1.0, 0.0], "-0.51"),
+        ([0.001, 0.002, 0.003, 1.0, 0.0, 0.0], "0.003"),  # inside the bunny
+    ],
+)
+def test_bad_actions_raise_naming_the_value(env, action, fragment):
+    env.reset(seed=1)
+    with pytest.raises(ValueError) as err:
+        env.step(action)
+    assert fragment in str(err.value)
+    _, _, _, _, info = env.step(np.array([0.3, 0.0, 0.0, -1.0, 0.0, 0.0]))
+    assert info["touches"] == 1  # the rejected action did not count
+
+
+def test_no_physics_warnings_during_touches(env):
+    _, info = env.reset(seed=8)
+    u = env.unwrapped
+    for a in aimed_rays(
+        u.object_mesh, pose_matrix(info["object_pose"]), 20, np.random.default_rng(8)
+    ):
+        env.step(a)
+        assert not np.any(u.data.warning.number)
+
+
+def test_kwargs_are_validated():
+    for kwargs in (
+        {"noise_std": -0.1},
+        {"render_mode": "human"},
+        {"width": 0},
+        {"tip_radius": 0.0},
+        {"probe_speed": -1.0},
+        {"camera": "nope"},
+        {"object": "no_such_object"},
+    ):
+        with pytest.raises(ValueError, match=str(next(iter(kwargs.values())))):
+            TactilePoseEnv(**kwargs)
+
+
+def test_pickle_rebuilds_the_env(env):
+    clone = pickle.loads(pickle.dumps(env.unwrapped))
+    _, info = env.reset(seed=4)
+    actions = aimed_rays(
+        env.unwrapped.object_mesh, pose_matrix(info["object_pose"]), 2, np.random.default_rng(1)
+    )
+    assert_same(rollout(env.unwrapped, 4, actions), rollout(clone, 4, actions))
+    clone.close()
+
+
+def test_async_vector_env_with_spawn(env):
+    make = functools.partial(gymnasium.make, "envs:TactilePose-v0")
+    vec = gymnasium.vector.AsyncVectorEnv([make, make], context="spawn")
+    try:
+        obs, info = vec.reset(seed=[21, 22])
+        _, single_info = env.reset(seed=21)
+        actions = aimed_rays(
+            env.unwrapped.object_mesh,
+            pose_matrix(single_info["object_pose"]),
+            2,
+            np.random.default_rng(3),
+        )
+        obs, reward, terminated, truncated, info = vec.step(actions)
+        single, r, *_ = env.step(actions[0])
+        for k in OBS_KEYS:
+            np.testing.assert_array_equal(obs[k][0], single[k])  # same numbers in a child process
+        assert reward[0] == r and obs["point"].shape == (2, 3) and not terminated.any()
+    finally:
+        vec.close()

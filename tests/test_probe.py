@@ -1,0 +1,210 @@
+"""Probe physics: guarded-move touches against a box (exact geometry) and the bunny."""
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+import trimesh
+
+from envs.objects import ObjectAsset, resolve_object
+from envs.probe import Probe, ProbeSettings
+from envs.scene import SceneConfig, build_scene, compile_scene
+
+HALF = 0.05  # m, half side of the test cube
+
+
+@pytest.fixture(scope="module")
+def box_asset(tmp_path_factory):
+    """A 0.1 m cube as an ObjectAsset: the reference, visual and single collision hull."""
+    d = tmp_path_factory.mktemp("cube")
+    mesh = trimesh.creation.box(extents=(2 * HALF,) * 3)
+    mesh.export(d / "cube.obj")
+    return ObjectAsset(
+        name="cube",
+        directory=d,
+        reference_mesh=mesh,
+        visual_mesh_path=d / "cube.obj",
+        collision_mesh_paths=(d / "cube.obj",),
+        meta={"diameter": float(np.linalg.norm(mesh.extents))},
+    )
+
+
+def make_probe(asset, settings=None, **config):
+    """(probe, model, data, config) for ``asset`` fixed at the world origin."""
+    settings = ProbeSettings() if settings is None else settings
+    cfg = SceneConfig(**config)
+    model = compile_scene(build_scene(asset, cfg))
+    data = mujoco.MjData(model)
+    probe = Probe(model, data, settings)
+    probe.set_object_sphere(
+        np.zeros(3), np.linalg.norm(asset.reference_mesh.vertices, axis=1).max()
+    )
+    return probe, model, data, cfg
+
+
+@pytest.fixture(scope="module")
+def box_probe(box_asset):
+    return make_probe(box_asset)
+
+
+def unit(v):
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+@pytest.mark.parametrize(
+    "origin, direction",
+    [
+        ((0.25, 0.01, -0.02), (-1.0, 0.0, 0.0)),  # head-on, from outside the standoff sphere
+        ((0.08, -0.02, 0.03), (-1.0, 0.0, 0.0)),  # from inside it
+        ((0.2, 0.0, -0.03), (-1.0, 0.0, 0.3)),  # oblique onto the +x face
+        ((0.01, 0.02, -0.3), (0.1, -0.05, 1.0)),  # from below onto the -z face
+    ],
+)
+def test_box_contact_is_on_the_face_with_its_normal(box_probe, origin, direction):
+    probe, model, _, cfg = box_probe
+    origin, direction = np.array(origin), unit(direction)
+    res = probe.touch(origin, direction)
+    assert res.contact and res.force >= probe.settings.force_threshold
+    axis = int(np.argmax(np.abs(direction)))
+    n_expected = np.zeros(3)
+    n_expected[axis] = -np.sign(direction[axis])
+    np.testing.assert_allclose(res.normal, n_expected, atol=1e-6)
+    # The reported point lies on the face (the mid-penetration placement undone) ...
+    assert abs(res.point @ n_expected - HALF) < 2e-5
+    # ... where the spherical tip touches it: straight below the tip centre, which has pressed
+    # in by the contact's compliance (and at most one more step) when the approach ends.
+    tip_centre = origin + res.travel * direction
+    offset = tip_centre - res.point
+    penetration = cfg.tip_radius - offset @ n_expected
+    assert 0.0 < penetration < 2e-3
+    assert np.linalg.norm(offset - (offset @ n_expected) * n_expected) < 5e-4
+    # The touch took physical time: approach + retract, one timestep at a time.
+    assert res.sim_time == pytest.approx(res.steps * model.opt.timestep)
+    assert res.sim_time > 2 * res.travel / probe.settings.approach_speed
+
+
+def test_chunked_stepping_equals_single_stepping(box_probe):
+    """A frame callback every timestep forces single steps: the touch must not change at all."""
+    probe, model, _, _ = box_probe
+    rng = np.random.default_rng(0)
+    calls = []
+    for _ in range(6):
+        origin = rng.uniform(-0.3, 0.3, 3) + np.array([0.0, 0.0, 0.35])
+        direction = unit(-origin + rng.uniform(-0.06, 0.06, 3))
+        fast = probe.touch(origin, direction)
+        slow = probe.touch(origin, direction, lambda: calls.append(1), model.opt.timestep)
+        for field in dataclasses.fields(fast):
+            a, b = getattr(fast, field.name), getattr(slow, field.name)
+            assert np.array_equal(a, b, equal_nan=True), field.name
+        assert len(calls) == slow.steps + 1  # one before each step, plus the final one
+        calls.clear()
+
+
+def test_frame_callback_cadence(box_probe):
+    probe, _, data, _ = box_probe
+    times = []
+    res = probe.touch(
+        np.array([0.3, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]), lambda: times.append(data.time), 0.05
+    )
+    assert len(times) >= 5
+    np.testing.assert_allclose(np.diff(times[:-1]), 0.05, atol=1.01 * probe.model.opt.timestep)
+    assert times[-1] == pytest.approx(res.sim_time)
+
+
+def test_misses(box_probe):
+    probe, _, _, _ = box_probe
+    # Through the standoff sphere, beside the cube: the finger passes the sphere, then retracts.
+    side = probe.touch(np.array([0.3, 0.075, 0.075]), np.array([-1.0, 0.0, 0.0]))
+    assert not side.contact and side.force == 0.0
+    assert np.all(np.isnan(side.point)) and np.all(np.isnan(side.normal))
+    assert 0.3 < side.travel < 0.3 + 0.2 and side.sim_time > 0.0
+    # Away from the sphere: nothing to approach.
+    away = probe.touch(np.array([0.3, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    assert not away.contact and away.travel == 0.0 and away.steps == 0
+
+
+def test_travel_limit_stops_the_finger(box_asset):
+    probe, _, _, _ = make_probe(box_asset, travel_limit=0.1)
+    res = probe.touch(np.array([0.4, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]))  # cube at 0.35 m
+    assert not res.contact
+    assert res.travel == pytest.approx(0.1, abs=1e-3)
+
+
+def test_physics_warning_raises(box_asset):
+    probe, model, _, _ = make_probe(box_asset)
+    kp = 1e4  # N/m: with the 10 g finger, omega * dt = 4 and the explicit servo diverges
+    model.actuator_gainprm[0, 0], model.actuator_biasprm[0, 1] = kp, -kp
+    with pytest.raises(RuntimeError, match="MuJoCo warning"):
+        probe.touch(np.array([0.3, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]))
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"probe_speed": 0.0}, "probe_speed"),
+        ({"approach_speed": float("nan")}, "approach_speed"),
+        ({"force_threshold": -1.0}, "force_threshold"),
+        ({"standoff": -0.01}, "standoff"),
+    ],
+)
+def test_settings_are_validated(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        ProbeSettings(**kwargs)
+
+
+def test_speed_above_the_drive_limit_is_rejected(box_asset):
+    with pytest.raises(ValueError, match="approach_speed"):
+        make_probe(box_asset, settings=ProbeSettings(approach_speed=2.0), max_speed=1.0)
+
+
+def test_bunny_contacts_touch_the_collision_hulls():
+    """On the bunny, every contact point lies on the surface of the union of the hulls."""
+    asset = resolve_object("bunny")
+    probe, model, data, _ = make_probe(asset)
+    hulls = [trimesh.load(p, force="mesh") for p in asset.collision_mesh_paths]
+    rng = np.random.default_rng(1)
+    hits = 0
+    for _ in range(40):
+        direction = unit(rng.normal(size=3))
+        origin = -0.3 * direction + np.cross(direction, rng.uniform(-0.03, 0.03, 3))
+        res = probe.touch(origin, direction)
+        assert not np.any(data.warning.number)
+        if not res.contact:
+            continue
+        hits += 1
+        signed = np.array([trimesh.proximity.signed_distance(h, res.point[None])[0] for h in hulls])
+        assert np.max(signed) < 1e-4  # inside no hull by more than 0.1 mm ...
+        assert np.min(np.abs(signed)) < 1e-4  # ... and on the surface of one
+    assert hits >= 30
+
+
+def test_scene_parts_are_named_and_classed(box_probe):
+    """Every part has a name; visual geoms never collide (group 2), collision geoms are group 3."""
+    _, model, _, _ = box_probe
+    obj = mujoco.mjtObj
+    for kind, count in (
+        (obj.mjOBJ_BODY, model.nbody),
+        (obj.mjOBJ_GEOM, model.ngeom),
+        (obj.mjOBJ_SITE, model.nsite),
+        (obj.mjOBJ_JOINT, model.njnt),
+        (obj.mjOBJ_ACTUATOR, model.nu),
+        (obj.mjOBJ_SENSOR, model.nsensor),
+        (obj.mjOBJ_CAMERA, model.ncam),
+        (obj.mjOBJ_LIGHT, model.nlight),
+    ):
+        names = [mujoco.mj_id2name(model, kind, i) for i in range(count)]
+        assert all(names) and len(set(names)) == count, (kind, names)
+    assert model.ncam >= 1 and model.nsensor >= 1
+    for i in range(model.ngeom):
+        name = mujoco.mj_id2name(model, obj.mjOBJ_GEOM, i)
+        collides = model.geom_contype[i] or model.geom_conaffinity[i]
+        assert model.geom_group[i] == (3 if collides else 2), name
+    colliding = {
+        mujoco.mj_id2name(model, obj.mjOBJ_GEOM, i)
+        for i in range(model.ngeom)
+        if model.geom_contype[i]
+    }
+    assert colliding == {"probe_tip", "object_collision_00"}
+    assert np.all(model.opt.gravity == 0.0)
