@@ -1,0 +1,110 @@
+"""Provenance of a batch for ``config.json``: package versions, git revision, machine, settings.
+
+Everything here only reads: installed distributions (``importlib.metadata``), ``git rev-parse`` /
+``git status`` of the source tree (None when not a checkout, e.g. installed from a wheel), the
+platform, and the keyword defaults of the env, agent and ICP constructors merged with the batch's
+settings, so that ``config.json`` records every setting, not only those given on the command line.
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+import platform
+import subprocess
+import sys
+from collections.abc import Iterable
+from importlib import metadata
+from pathlib import Path
+
+from agents.rollout import RolloutSettings, object_diameter
+
+PACKAGES = (
+    "tactilepose",
+    "mujoco",
+    "dm-control",
+    "gymnasium",
+    "numpy",
+    "scipy",
+    "trimesh",
+    "embreex",
+    "matplotlib",
+    "imageio",
+    "imageio-ffmpeg",
+    "pillow",
+    "tqdm",
+    "ray",
+)
+"""Distributions whose versions go into ``config.json`` (None when not installed)."""
+
+
+def package_versions(names: Iterable[str] = PACKAGES) -> dict[str, str | None]:
+    """Installed version of each distribution in ``names`` (None when not installed)."""
+    out = {}
+    for name in names:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def git_revision(repo: Path | None = None) -> dict[str, str | bool | None]:
+    """``{"revision": HEAD sha or None, "dirty": tracked files modified}`` of the source tree."""
+    repo = repo or Path(__file__).resolve().parents[1]
+
+    def git(*args: str) -> str | None:
+        try:
+            out = subprocess.run(
+                ["git", *args], cwd=repo, capture_output=True, text=True, timeout=10, check=True
+            )
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return out.stdout.strip()
+
+    rev = git("rev-parse", "HEAD")
+    status = git("status", "--porcelain", "--untracked-files=no") if rev else None
+    return {"revision": rev, "dirty": None if status is None else bool(status)}
+
+
+def machine() -> dict:
+    return {
+        "platform": platform.platform(),
+        "python": sys.version.split()[0],
+        "cpu_count": os.cpu_count(),
+        "mujoco_gl": os.environ.get("MUJOCO_GL"),
+    }
+
+
+def _defaults(func) -> dict:
+    """Keyword defaults of ``func`` (name -> value), for recording every setting in config.json."""
+    params = inspect.signature(func).parameters.values()
+    return {p.name: p.default for p in params if p.default is not inspect.Parameter.empty}
+
+
+def describe_object_and_defaults(settings: RolloutSettings) -> dict:
+    """Object diameter (m) and the full env and agent arguments (defaults + these settings).
+
+    Builds the env once without rendering (safe before spawning workers).
+    """
+    import gymnasium
+
+    import envs  # noqa: F401  (registers TactilePose-v0)
+    from agents.agent import TouchAgent
+    from agents.icp import IcpEstimator
+
+    kwargs = settings.env_kwargs(render=False)
+    env = gymnasium.make("TactilePose-v0", **kwargs)
+    try:
+        diameter = object_diameter(env.unwrapped.object_mesh)
+        env_args = _defaults(type(env.unwrapped).__init__) | kwargs
+    finally:
+        env.close()
+    agent_args = _defaults(TouchAgent.__init__) | settings.agent_kwargs()
+    agent_args.pop("rng", None)
+    return {
+        "object_diameter_m": diameter,
+        "env_kwargs": env_args,
+        "agent_kwargs": agent_args,
+        "icp_kwargs": _defaults(IcpEstimator.__init__),
+    }

@@ -1,0 +1,193 @@
+"""Episode videos: the probe driving along each chosen ray, contacts accumulating, pose ghosts, ADI.
+
+:func:`record_episode` plays one episode (:meth:`agents.rollout.EpisodeRunner.run` with hooks) on a
+runner whose env renders (``render_mode="rgb_array"``) and writes an H.264 mp4 (imageio-ffmpeg,
+libx264, yuv420p). Frames come from the env's frame callback every 1/fps s of *simulated* time while
+the probe moves along the ray, so the motion is visible; after each touch the updated scene is held
+for ``hold_s``. The overlay (``env.unwrapped.set_overlay``) shows the chosen ray (blue), the contact
+points so far (black), the prior (blue ghost) and the current estimate (green ghost) over the true
+object (red, paper Fig. 1 colours). A text bar on every frame gives criterion, touch number and the
+current ADI.
+
+Render only in the main process of a program that never forks afterwards, or in children started
+with ``spawn`` (EGL + fork hangs); :mod:`agents.batch` does the latter.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from agents.rollout import EpisodeRunner, EpisodeSpec
+
+MACRO_BLOCK = 16
+"""H.264 macro block: frame width and height must be multiples of it."""
+
+LEGEND = (
+    "red: true pose   blue ghost: prior   green ghost: estimate   blue line: ray   black: contacts"
+)
+
+
+def gl_backend_error(timeout_s: float = 60.0) -> str | None:
+    """None if MuJoCo can render offscreen here (tried in a fresh subprocess), else the reason."""
+    import subprocess
+    import sys
+
+    code = (
+        "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); "
+        "r = mujoco.Renderer(m, 16, 16); r.render(); r.close()"
+    )
+    try:
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout_s
+        )
+    except subprocess.TimeoutExpired:
+        return f"creating a MuJoCo renderer took more than {timeout_s} s"
+    if out.returncode != 0:
+        tail = out.stderr.strip().splitlines()[-1:] or ["no message"]
+        return f"MuJoCo cannot render (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {tail[0]}"
+    return None
+
+
+def check_frame_size(width: int, height: int) -> None:
+    """Raise ValueError unless ``width`` and ``height`` (pixels) are positive multiples of 16."""
+    for name, v in (("width", width), ("height", height)):
+        if not isinstance(v, int | np.integer) or v <= 0 or v % MACRO_BLOCK:
+            raise ValueError(
+                f"video {name} must be a positive multiple of {MACRO_BLOCK}, got {v!r}"
+            )
+
+
+class Annotator:
+    """Draws a two-line text bar (status + colour legend) onto (H, W, 3) uint8 frames with PIL."""
+
+    def __init__(self, height: int) -> None:
+        from PIL import ImageFont
+
+        self.size = max(10, height // 32)  # font px: 15 at 480 rows
+        self.font = ImageFont.load_default(size=self.size)
+        self.small = ImageFont.load_default(size=max(9, int(0.8 * self.size)))
+        self.text = ""
+
+    def __call__(self, frame: np.ndarray) -> np.ndarray:
+        from PIL import Image, ImageDraw
+
+        frame = np.asarray(frame)
+        if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+            raise ValueError(f"frame must be (H, W, 3) uint8, got {frame.shape} {frame.dtype}")
+        img = Image.fromarray(frame)
+        draw = ImageDraw.Draw(img, "RGBA")
+        bar = int(2.6 * self.size)
+        draw.rectangle((0, 0, img.width, bar), fill=(0, 0, 0, 150))
+        draw.text((8, 3), self.text, font=self.font, fill=(255, 255, 255, 255))
+        draw.text((8, 4 + 1.3 * self.size), LEGEND, font=self.small, fill=(220, 220, 220, 255))
+        return np.asarray(img)
+
+
+class _VideoHooks:
+    """Episode hooks that keep the overlay and the text bar current and write held frames."""
+
+    def __init__(self, runner: EpisodeRunner, writer, spec: EpisodeSpec, hold_s: float) -> None:
+        self.env = runner.env.unwrapped
+        self.runner = runner
+        self.writer = writer
+        self.spec = spec
+        self.touches = runner.settings.touches
+        self.hold = max(1, round(hold_s * runner.settings.fps))  # frames per still
+        self.annotate = Annotator(runner.settings.height)
+        self.prior = np.eye(4)
+        self.ray = ()
+        self.adi = float("nan")
+        self.frames = 0
+
+    def frame(self, frame: np.ndarray) -> None:
+        """The env's frame callback: annotate and write one frame."""
+        self.writer.append_data(self.annotate(frame))
+        self.frames += 1
+
+    def _status(self, touch: int, note: str = "") -> None:
+        self.annotate.text = (
+            f"{self.spec.criterion}   run {self.spec.run}   touch {touch}/{self.touches}   "
+            f"ADI {1000 * self.adi:.1f} mm{note}"
+        )
+
+    def _still(self, agent, n: int) -> None:
+        self.env.set_overlay(
+            estimate=agent.estimate, initial=self.prior, rays=self.ray, points=agent.points
+        )
+        frame = self.annotate(self.env.render())
+        for _ in range(n):
+            self.writer.append_data(frame)
+        self.frames += n
+
+    def on_reset(self, obs: dict, info: dict, agent) -> None:
+        from tiqf.quaternion import pose_to_matrix
+
+        self.prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
+        T_gt = pose_to_matrix(np.asarray(info["object_pose"], dtype=np.float64))
+        self.adi = self.runner.errors(T_gt, self.prior)[3]
+        self._status(0, "   (prior)")
+        self.ray = ()
+        self._still(agent, 2 * self.hold)
+
+    def before_touch(self, touch: int, action: np.ndarray, agent) -> None:
+        origin, direction = action[:3], action[3:] / np.linalg.norm(action[3:])
+        self.ray = ((origin, direction),)
+        self.env.set_overlay(
+            estimate=agent.estimate, initial=self.prior, rays=self.ray, points=agent.points
+        )
+        self._status(touch, "   probing...")
+
+    def after_touch(self, touch: int, obs: dict, info: dict, agent, row: dict) -> None:
+        self.adi = row["adi_m"]
+        self._status(touch, "" if row["contact"] else "   (miss)")
+        self._still(agent, self.hold if touch < self.touches else 3 * self.hold)
+
+
+def record_episode(
+    runner: EpisodeRunner, spec: EpisodeSpec, path: str | Path, hold_s: float = 0.3
+) -> list[dict]:
+    """Play ``spec`` on ``runner`` (made with ``render=True``) and write the mp4 to ``path``.
+
+    Args:
+        runner: an :class:`EpisodeRunner` whose env has ``render_mode="rgb_array"``.
+        spec: the episode (criterion, run, per-run seed).
+        path: output ``.mp4`` path (parent folders are created).
+        hold_s: seconds each post-touch still is held (the probe motion itself is real time).
+
+    Returns:
+        the episode's rows (the same numbers as the headless episode with this spec).
+    """
+    import imageio.v2 as imageio
+
+    s = runner.settings
+    check_frame_size(s.width, s.height)
+    if runner.env.unwrapped.render_mode != "rgb_array":
+        mode = runner.env.unwrapped.render_mode
+        raise ValueError(f"runner env must render with render_mode='rgb_array', got {mode!r}")
+    if not (np.isfinite(hold_s) and hold_s >= 0):
+        raise ValueError(f"hold_s must be a duration >= 0 s, got {hold_s!r}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = imageio.get_writer(
+        path,
+        format="FFMPEG",
+        mode="I",
+        fps=s.fps,
+        codec="libx264",
+        pixelformat="yuv420p",
+        macro_block_size=MACRO_BLOCK,
+        quality=7,
+        ffmpeg_log_level="error",
+    )
+    hooks = _VideoHooks(runner, writer, spec, hold_s)
+    env = runner.env.unwrapped
+    env.set_frame_callback(hooks.frame, fps=s.fps)
+    try:
+        return runner.run(spec, hooks)
+    finally:
+        env.set_frame_callback(None)
+        env.set_overlay()
+        writer.close()

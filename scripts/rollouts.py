@@ -1,0 +1,77 @@
+"""Batch rollouts of the paper's experiment (§III): criteria x runs paired episodes, report, videos.
+
+    MUJOCO_GL=egl python scripts/rollouts.py --out runs/demo          # = make demo
+    python scripts/rollouts.py --criteria kl,random --runs 2 --touches 6 --candidates 100 \\
+        --workers 1 --videos 0 --out /tmp/tiny
+
+Writes DIR/results.csv, DIR/config.json, DIR/summary.md, DIR/plots/*.png and DIR/videos/*.mp4 (see
+agents/batch.py) and prints the summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from tqdm import tqdm  # noqa: E402
+
+from agents.batch import BatchConfig, default_workers, run_batch  # noqa: E402
+from agents.rollout import CRITERIA, RolloutSettings  # noqa: E402
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--criteria", default=",".join(CRITERIA), help="comma-separated criteria")
+    p.add_argument("--runs", type=int, default=6, help="paired runs per criterion")
+    p.add_argument("--touches", type=int, default=30, help="touches per episode")
+    p.add_argument("--candidates", type=int, default=500, help="candidate rays per decision")
+    p.add_argument("--workers", type=int, default=default_workers(), help="worker processes")
+    p.add_argument("--backend", choices=("process", "ray"), default="process")
+    p.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder")
+    p.add_argument("--videos", type=int, default=1, help="videos per criterion (runs 0..K-1)")
+    p.add_argument("--seed", type=int, default=0, help="base seed of the paired runs")
+    p.add_argument("--object", default="bunny", help="bundled object name or mesh path")
+    p.add_argument("--noise-std", type=float, default=0.005, help="contact noise std per axis (m)")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    try:
+        settings = RolloutSettings(
+            object=args.object,
+            noise_std=args.noise_std,
+            touches=args.touches,
+            candidates=args.candidates,
+        )
+        config = BatchConfig(
+            criteria=tuple(c.strip() for c in args.criteria.split(",") if c.strip()),
+            runs=args.runs,
+            seed=args.seed,
+            workers=args.workers,
+            backend=args.backend,
+            videos=args.videos,
+            settings=settings,
+        )
+    except ValueError as err:
+        raise SystemExit(f"rollouts.py: error: {err}") from None
+
+    n = len(config.criteria) * (config.runs + config.videos)
+    with tqdm(total=n, unit="episode", desc="rollouts") as bar:
+
+        def progress(done: int, total: int, job) -> None:
+            bar.set_postfix_str(
+                f"{job.spec.criterion} run {job.spec.run}" + (" video" * bool(job.video))
+            )
+            bar.update(1)
+
+        result = run_batch(config, args.out, progress=progress)
+    print((result.out_dir / "summary.md").read_text())
+    print(f"{result.episodes} episodes in {result.wall_s:.1f} s -> {result.out_dir}")
+
+
+if __name__ == "__main__":
+    main()

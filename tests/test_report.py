@@ -1,0 +1,138 @@
+"""Report from a synthetic results.csv: files, tables, the generated claims paragraph, the plots."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from agents.claims import PAPER_CRITERIA
+from agents.report import (
+    _plot_labels,
+    checkpoints,
+    load_results,
+    summary_markdown,
+    touches_to_reach,
+    write_report,
+)
+from agents.rollout import CRITERIA, CSV_COLUMNS
+
+DIAMETER = 0.2  # m
+
+
+def synthetic_csv(path, criteria=CRITERIA, runs=6, touches=30, final_adi=None, spread=None, seed=0):
+    """Errors that decay exponentially from a prior error to ``final_adi[c]`` with log-normal noise.
+
+    ``spread[c]`` scales the run-to-run noise of criterion c. Returns the (criteria, runs, touches)
+    ADI array that was written.
+    """
+    rng = np.random.default_rng(seed)
+    final_adi = final_adi or {c: 0.004 for c in criteria}
+    spread = spread or {c: 0.3 for c in criteria}
+    t = np.arange(1, touches + 1)
+    adi_all = np.zeros((len(criteria), runs, touches))
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
+        w.writeheader()
+        for i, c in enumerate(criteria):
+            for r in range(runs):
+                start = 0.05 * np.exp(0.2 * rng.standard_normal())
+                decay = np.where(t <= 3, 1.0, np.exp(-(t - 3) / 3.0))
+                noise = np.exp(spread[c] * rng.standard_normal(touches))
+                adi = (final_adi[c] + (start - final_adi[c]) * decay) * noise
+                adi_all[i, r] = adi
+                for k in range(touches):
+                    w.writerow(
+                        {
+                            "criterion": c,
+                            "run": r,
+                            "seed": 1000 + r,
+                            "touch": int(t[k]),
+                            "pos_err_m": 0.8 * adi[k],
+                            "rot_err_deg": 300 * adi[k],
+                            "add_m": 1.3 * adi[k],
+                            "adi_m": adi[k],
+                            "contact": 1,
+                            "decide_ms": 0.0 if k < 3 else 2.0 + rng.random(),
+                            "update_ms": float("nan") if k < 3 else 1.0 + rng.random(),
+                            "icp_pos_err_m": 1.5 * adi[k],
+                            "icp_rot_err_deg": 400 * adi[k],
+                            "icp_adi_m": 1.5 * adi[k],
+                        }
+                    )
+    return adi_all
+
+
+def test_report_writes_summary_and_plots(tmp_path):
+    adi = synthetic_csv(tmp_path / "results.csv")
+    res = write_report(tmp_path, diameter=DIAMETER)
+    summary = (tmp_path / "summary.md").read_text()
+    for c in ("KL", "Rényi", "Fisher", "Bhattacharyya", "Wasserstein", "EIG", "random"):
+        assert f"| {c}" in summary
+    assert "ICP baseline" in summary
+    assert "## The paper's claims on this run" in summary
+    assert summary.count("**holds**") + summary.count("**does not hold**") == 5
+    # the table's ADI median at 15 touches for KL is the data's median (mm, one decimal)
+    kl15 = 1000 * np.median(adi[0, :, 14])
+    assert f"{kl15:.1f} [" in summary
+    for name in ("errors_vs_touches.png", "adi_boxplots.png"):
+        png = tmp_path / "plots" / name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert png.stat().st_size > 20_000
+    assert res.criteria == list(CRITERIA)
+    assert res.data["kl"]["adi_m"].shape == (6, 30)
+
+
+def test_claim_verdicts_follow_the_numbers(tmp_path):
+    # KL clearly worst and over 1 cm; Rényi and Wasserstein with the lowest spread.
+    final = {c: 0.004 for c in PAPER_CRITERIA} | {"kl": 0.02}
+    spread = {c: 0.4 for c in PAPER_CRITERIA} | {"renyi": 0.02, "wasserstein": 0.02}
+    synthetic_csv(tmp_path / "results.csv", PAPER_CRITERIA, final_adi=final, spread=spread)
+    text = summary_markdown(load_results(tmp_path / "results.csv"), DIAMETER)
+    lines = {ln[:2]: ln for ln in text.splitlines() if ln[:2] in ("1.", "2.", "3.", "4.", "5.")}
+    assert "does not hold" in lines["1."]  # KL > 1 cm at 15 touches
+    assert "**holds**" in lines["2."]
+    assert "does not hold" in lines["3."]  # 16 mm spread
+    assert "**holds**" in lines["4."]
+    assert "does not hold" in lines["5."]  # KL is worst but not < 1 cm
+
+    # all alike and accurate: claims 1-3 hold
+    synthetic_csv(tmp_path / "results.csv", PAPER_CRITERIA, spread={c: 0.01 for c in CRITERIA})
+    text = summary_markdown(load_results(tmp_path / "results.csv"), DIAMETER)
+    lines = {ln[:2]: ln for ln in text.splitlines() if ln[:2] in ("1.", "2.", "3.")}
+    assert all("**holds**" in ln for ln in lines.values()), lines
+
+
+def test_missing_criteria_are_not_checked(tmp_path):
+    synthetic_csv(tmp_path / "results.csv", ("eig", "random"), runs=2, touches=6)
+    text = summary_markdown(load_results(tmp_path / "results.csv"), DIAMETER)
+    assert text.count("not checked") == 4  # claims 1, 3, 4, 5 need paper criteria; 2 does not
+    assert "| 5 touches | 6 touches |" in text
+
+
+def test_touches_to_reach_and_checkpoints():
+    adi = np.array([[0.05, 0.02, 0.009, 0.011, 0.005], [0.05, 0.04, 0.03, 0.02, 0.02]])
+    got = touches_to_reach(adi, np.arange(1, 6), 0.01)
+    assert got[0] == 3 and np.isinf(got[1])
+    assert checkpoints(30) == [5, 10, 15, 20, 30]
+    assert checkpoints(12) == [5, 10, 12]
+    assert checkpoints(3) == [3]
+
+
+def test_bad_inputs_raise(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("criterion,run\nkl,0\n")
+    with pytest.raises(ValueError, match="header"):
+        load_results(bad)
+    synthetic_csv(tmp_path / "results.csv", ("kl",), runs=1, touches=5)
+    with pytest.raises(ValueError, match="diameter"):
+        summary_markdown(load_results(tmp_path / "results.csv"), -1.0)
+
+
+def test_identical_criteria_are_labelled_as_such(tmp_path):
+    synthetic_csv(tmp_path / "a.csv", ("kl", "renyi"), runs=2, touches=6)
+    with open(tmp_path / "a.csv") as f, open(tmp_path / "results.csv", "w") as g:
+        lines = f.read().splitlines()
+        kl = [ln for ln in lines[1:] if ln.startswith("kl,")]
+        g.write("\n".join([lines[0], *kl, *(ln.replace("kl,", "fisher,", 1) for ln in kl)]) + "\n")
+    labels = _plot_labels(load_results(tmp_path / "results.csv"))
+    assert labels == {"kl": "KL", "fisher": "Fisher (= KL)"}

@@ -1,0 +1,76 @@
+"""Episode videos: an mp4 of a few touches, read back, shows the probe moving."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+
+from agents.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
+from agents.video import Annotator, check_frame_size, gl_backend_error
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def read_frames(path) -> np.ndarray:
+    """(N, H, W, 3) uint8 frames of an mp4, decoded by imageio-ffmpeg."""
+    frames = []
+    with imageio.get_reader(path, format="FFMPEG") as reader:
+        for frame in reader:  # not list(reader): its len() is inf, list() then fails
+            frames.append(frame)
+    return np.stack(frames)
+
+
+@pytest.fixture(scope="module")
+def gl():
+    reason = gl_backend_error()
+    if reason is not None:
+        pytest.skip(f"no GL backend for offscreen rendering: {reason}")
+
+
+def test_render_episode_writes_moving_frames(gl, tmp_path):
+    out = tmp_path / "ep.mp4"
+    touches = 4
+    cmd = [sys.executable, str(ROOT / "scripts" / "render_episode.py"), "--criterion", "kl"]
+    cmd += ["--touches", str(touches), "--candidates", "60", "--seed", "0", "--out", str(out)]
+    cmd += ["--width", "320", "--height", "240", "--fps", "20"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    # the video shows the same episode as the headless run with these seeds (rendering is passive)
+    runner = EpisodeRunner(RolloutSettings(touches=touches, candidates=60))
+    rows = runner.run(EpisodeSpec("kl", 0, run_seed(0, 0)))
+    runner.close()
+    assert f"final ADI {1000 * rows[-1]['adi_m']:.1f} mm" in proc.stdout, proc.stdout
+
+    frames = read_frames(out)
+    n, h, w, c = frames.shape
+    assert (h, w, c) == (240, 320, 3) and h % 16 == 0 and w % 16 == 0
+    # stills: 2 holds at reset + 1 per touch + 3 at the end; motion frames come on top of those
+    hold = round(0.3 * 20)  # frames per still: hold_s x fps
+    assert n > (2 + touches + 2) * hold
+    diffs = np.abs(np.diff(frames.astype(np.int16), axis=0)).reshape(n - 1, -1).max(axis=1)
+    moving = np.count_nonzero(diffs > 40)  # beyond H.264 noise on a held still
+    assert moving >= 2 * touches, f"only {moving} of {n} frames change"
+    # the text bar is drawn: the top rows are darker than the same rows of a plain render would be
+    assert frames[:, :10].mean() < frames[:, 60:].mean()
+
+
+def test_annotator_draws_text_and_checks_frames():
+    ann = Annotator(480)
+    ann.text = "kl   touch 3/10   ADI 12.3 mm"
+    frame = np.full((480, 640, 3), 255, np.uint8)
+    out = ann(frame)
+    assert out.shape == frame.shape and out.dtype == np.uint8
+    assert out[:30].mean() < 200 and np.array_equal(out[100:], frame[100:])
+    with pytest.raises(ValueError, match="uint8"):
+        ann(np.zeros((4, 4, 3)))
+
+
+def test_frame_size_must_be_multiple_of_16():
+    check_frame_size(640, 480)
+    with pytest.raises(ValueError, match="height"):
+        check_frame_size(640, 470)
+    with pytest.raises(ValueError, match="width"):
+        check_frame_size(0, 480)
