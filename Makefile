@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint format bench assets clean
+.PHONY: demo test lint format bench assets readme clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -24,6 +24,9 @@ lint: $(STAMP)
 
 format: $(STAMP)
 	$(BIN)/ruff format . && $(BIN)/ruff check --fix .
+
+readme: $(STAMP)
+	$(BIN)/python scripts/update_readme.py runs/demo
 
 bench: $(STAMP)
 	$(BIN)/python scripts/bench.py --out bench_results.json

@@ -1,8 +1,8 @@
 """Benchmark of the simulation half: physical touches per second and offscreen frames per second.
 
-``run()`` returns JSON-able numbers; ``scripts/bench.py`` calls it. Touches use rays like the
-planner's candidates (origins 0.12 m outside the faces of the object's bounding box at the true
-pose, pointing inward with a small tilt), on one core (MuJoCo steps single-threaded).
+``run()`` returns JSON-able numbers; ``scripts/bench.py`` calls it. Touches use the planner's own
+candidate rays (``agents.candidates.BoxRaySampler`` at the true pose, slightly tilted), on one core
+(MuJoCo steps single-threaded).
 """
 
 from __future__ import annotations
@@ -16,36 +16,15 @@ import gymnasium  # noqa: E402
 import numpy as np  # noqa: E402
 
 import envs  # noqa: E402,F401  (registers TactilePose-v0)
+from agents.candidates import BoxRaySampler  # noqa: E402
+from tiqf.quaternion import pose_to_matrix  # noqa: E402
 
-BACKOFF = 0.12  # m, origin distance behind the box face (agents.candidates.DEFAULT_MARGIN)
-TILT = 0.15  # rad-ish lateral jitter of the inward direction
+TILT_DEG = 8.6  # jitter of the candidate directions (deg), ~0.15 rad as a planner might use
 
 
 def face_rays(mesh, T: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """(n, 6) rays from the faces of ``mesh``'s object-frame box at pose ``T`` (4x4), inward."""
-    lo, hi = mesh.bounds
-    axis = rng.integers(0, 3, n)
-    side = rng.choice([-1.0, 1.0], n)
-    local = rng.uniform(lo, hi, (n, 3))
-    local[np.arange(n), axis] = np.where(side > 0, hi[axis], lo[axis])
-    inward = np.zeros((n, 3))
-    inward[np.arange(n), axis] = -side
-    inward += rng.uniform(-TILT, TILT, (n, 3))
-    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
-    local = local - BACKOFF * inward
-    origin = local @ T[:3, :3].T + T[:3, 3]
-    direction = inward @ T[:3, :3].T
-    return np.hstack([np.clip(origin, -0.5, 0.5), direction])
-
-
-def pose_matrix(pose: np.ndarray) -> np.ndarray:
-    """4x4 transform of a pose [x, y, z, qw, qx, qy, qz]."""
-    from scipy.spatial.transform import Rotation
-
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(np.roll(pose[3:], -1)).as_matrix()
-    T[:3, 3] = pose[:3]
-    return T
+    """(n, 6) rays like the planner's candidates (box faces of ``mesh`` at ``T``, inward)."""
+    return BoxRaySampler(mesh.bounds, jitter=np.deg2rad(TILT_DEG)).sample(T, n, rng)
 
 
 def bench_touches(n_touches: int = 2000, seed: int = 0) -> dict:
@@ -55,7 +34,7 @@ def bench_touches(n_touches: int = 2000, seed: int = 0) -> dict:
     env = gymnasium.make("TactilePose-v0").unwrapped
     rng = np.random.default_rng(seed)
     _, info = env.reset(seed=seed)
-    T = pose_matrix(info["object_pose"])
+    T = pose_to_matrix(info["object_pose"])
     rays = face_rays(env.object_mesh, T, n_touches, rng)
     for a in rays[:50]:  # warm-up
         env.step(a)
@@ -90,7 +69,7 @@ def bench_frames(n_frames: int = 120, width: int = 640, height: int = 480) -> di
     env = gymnasium.make("TactilePose-v0", render_mode="rgb_array", width=width, height=height)
     env = env.unwrapped
     _, info = env.reset(seed=0)
-    T = pose_matrix(info["object_pose"])
+    T = pose_to_matrix(info["object_pose"])
     rays = face_rays(env.object_mesh, T, 10, np.random.default_rng(0))
     points = [env.step(a)[4]["true_point"] for a in rays]
     points = np.asarray([p for p in points if np.isfinite(p[0])])
