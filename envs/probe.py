@@ -1,28 +1,40 @@
 """Touch execution: the finger physically drives along a ray until contact, then retracts.
 
-A touch is a guarded move, as a position-controlled robot with a wrist force sensor does it:
+A touch is a guarded move, as a position-controlled robot with a wrist force sensor does it. The
+move depends only on what the robot knows: the ray and the *search region*, a ball that surely
+holds the object (``set_search_region``; the env passes a ball about the prior position), grown by
+the tip radius and ``standoff``. Never on the object's true pose:
 
 1. the base (mocap body ``probe_base``) is placed at the ray origin, its +z along the ray, the
    finger at rest at travel 0;
-2. approach: the drive's setpoint advances at ``approach_speed`` while it is outside the *standoff
-   sphere* (the object's bounding sphere grown by the tip radius and ``standoff``; the object cannot
-   be touched there) and at ``probe_speed`` inside it. The standoff lets the finger settle to
-   ``probe_speed`` before it can reach the object; the sphere only depends on the object's position
-   and size, which the robot is given (never on its orientation);
+2. approach: the drive's setpoint advances at ``approach_speed`` outside the search region and at
+   ``probe_speed`` inside it (the standoff lets the finger settle to ``probe_speed`` before it can
+   reach the object);
 3. the approach ends when the summed normal force of the tip's contacts reaches ``force_threshold``
-   (contact), or without contact once the finger reaches ``travel_limit`` or has passed through the
-   standoff sphere (nothing lies beyond it; a ray that misses the sphere ends at once, travel 0);
+   (contact), or without contact once the finger reaches ``travel_limit`` or has left the search
+   region (nothing can lie beyond it). A ray that misses the search region cannot touch anything:
+   it ends at once, travel 0, no step;
 4. retract: the setpoint runs back to 0 at ``approach_speed`` and the finger follows.
+
+So a touch's travel, duration and step count are a function of the ray, the search region and,
+for a contact, the travel at which the contact happened: nothing else about the true pose.
 
 Contacts are MuJoCo's own (``data.contact``, ``mujoco.mj_contactForce``). MuJoCo places a contact
 midway between the penetrating surfaces (``dist`` < 0), so the object's surface point is
 ``pos - dist / 2 * n_out`` with ``n_out`` the object's outward normal; the reported point is that of
 the contact with the largest normal force at the step of peak summed normal force.
 
-Speed without shortcuts: outside the standoff sphere (approach) and on the way back (retract) no
-contact can begin, so those stretches are stepped in C in chunks (``mj_step(..., nstep)``) that end
-at or before the step at which the speed changes or the phase ends; inside the sphere the force is
-monitored after every step. The trajectory is bit for bit that of plain single stepping (tested).
+Speed without shortcuts: the physics is always ``mj_step``; chunking (``mj_step(..., nstep)``, in
+C) only decides how many steps run per Python call. A chunk must end at or before the step at which
+any decision of the loop could change: the speed switch, the end of a phase, a frame time, or the
+first step at which a contact could exist. For the last one the probe uses the true geometry of the
+model: the *contact ball* about the object body's origin that holds every vertex of its collision
+hulls, grown by the tip radius and the geoms' margins. No contact can exist while the tip centre is
+outside it, so the approach runs in chunks until the setpoint (which the finger trails) is within
+``_GUARD`` of it and again once the finger is ``_GUARD`` past it, also inside the search region;
+in between the contacts are read after every step. The retract runs in chunks. The trajectory and
+every output are bit for bit those of plain single stepping (tested); the true geometry only
+changes the batching.
 """
 
 from __future__ import annotations
@@ -36,6 +48,9 @@ import mujoco
 import numpy as np
 
 _SETTLE_TOL = 1e-3  # m: the retract ends once the finger is back within 1 mm of travel 0
+# m: slack of the contact ball, for the finger's discrete-time deviation from its setpoint (it lags
+# behind it; the critically damped servo does not overshoot) and one step of travel at 1 m/s.
+_GUARD = 5e-3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,11 +58,11 @@ class ProbeSettings:
     """Guarded-move settings (SI units).
 
     Attributes:
-        probe_speed: setpoint speed inside the standoff sphere (m/s), i.e. the contact speed.
-        approach_speed: setpoint speed in free space and for the retract (m/s).
+        probe_speed: setpoint speed inside the search region (m/s), i.e. the contact speed.
+        approach_speed: setpoint speed outside the search region and for the retract (m/s).
         force_threshold: summed normal force that ends the approach (N).
-        standoff: distance outside the object's bounding sphere (plus tip radius) at which the
-            finger slows from ``approach_speed`` to ``probe_speed`` (m).
+        standoff: distance by which the search region reaches beyond the ball that holds the
+            object (plus the tip radius): where the finger slows to ``probe_speed`` (m).
     """
 
     probe_speed: float = 0.25
@@ -87,21 +102,43 @@ class TouchResult:
     steps: int
 
 
+def _ball_interval(
+    origin: np.ndarray, direction: np.ndarray, center: np.ndarray, radius: float
+) -> tuple[float, float] | None:
+    """Travel interval [s_in, s_out] (m, s_in clipped at 0) of the ray inside a ball; None if
+    the ray misses it, only grazes it, or the ball lies behind the origin.
+
+    ``origin``, ``center``: (3,) m; ``direction``: unit (3,); ``radius``: m (inf: all of space).
+    """
+    if math.isinf(radius):
+        return 0.0, math.inf
+    rel = origin - center
+    b = float(direction @ rel)
+    disc = b * b - (float(rel @ rel) - radius * radius)  # |o + s d - c|^2 = r^2, solved for s
+    if disc <= 0.0 or -b + math.sqrt(disc) <= 0.0:  # missed, or the ball lies behind the origin
+        return None
+    root = math.sqrt(disc)
+    return max(-b - root, 0.0), -b + root
+
+
 class Probe:
     """Runs touches in a compiled scene (see ``envs.scene``).
 
     Args:
         model, data: the scene's ``MjModel`` / ``MjData``; ``data`` is reset at each touch.
         settings: guarded-move settings.
+
+    Until ``set_search_region`` is called the search region is all of space: every touch runs at
+    ``probe_speed`` until contact or the travel limit.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, settings: ProbeSettings):
         self.model, self.data, self.settings = model, data, settings
-        name2id = mujoco.mj_name2id
-        self._mocap = model.body_mocapid[name2id(model, mujoco.mjtObj.mjOBJ_BODY, "probe_base")]
-        self._tip = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "probe_tip")
+        name2id, obj = mujoco.mj_name2id, mujoco.mjtObj
+        self._mocap = model.body_mocapid[name2id(model, obj.mjOBJ_BODY, "probe_base")]
+        self._tip = name2id(model, obj.mjOBJ_GEOM, "probe_tip")
         self.tip_radius = float(model.geom_size[self._tip, 0])
-        actuator = name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "probe_drive")
+        actuator = name2id(model, obj.mjOBJ_ACTUATOR, "probe_drive")
         self.travel_limit = float(model.actuator_actrange[actuator, 1])
         max_speed = float(model.actuator_ctrlrange[actuator, 1])
         for name in ("probe_speed", "approach_speed"):
@@ -112,24 +149,47 @@ class Probe:
         kp, kv = model.actuator_gainprm[actuator, 0], -model.actuator_biasprm[actuator, 2]
         self._lag = float(kv / kp * settings.probe_speed)
         self._force6 = np.zeros(6)
-        self._sphere_center = np.zeros(3)
-        self._sphere_radius = 0.0
+        self._search_center = np.zeros(3)
+        self._search_radius = math.inf
+        self._object_body = name2id(model, obj.mjOBJ_BODY, "object")
+        #: farthest point (m) of the object's collision geoms (hulls) from its body origin, with
+        #: their margins; known from the object model alone (no pose).
+        self.hull_radius = self._hull_radius()
+        #: radius (m) of the contact ball about the object body's origin (batching only).
+        tip_margin = float(model.geom_margin[self._tip])
+        self.contact_radius = self.hull_radius + self.tip_radius + tip_margin
 
-    def set_object_sphere(self, center: np.ndarray, radius: float) -> None:
-        """Bounding sphere of the object: ``center`` (3,) world m, ``radius`` m."""
-        self._sphere_center = np.asarray(center, dtype=float).copy()
-        self._sphere_radius = float(radius)
+    def _hull_radius(self) -> float:
+        """Farthest vertex (m) of the object's collision geoms from its body origin + margin."""
+        m, reach = self.model, 0.0
+        for g in np.flatnonzero(m.geom_bodyid == self._object_body):
+            if not (m.geom_contype[g] or m.geom_conaffinity[g]):
+                continue
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
+                mesh = m.geom_dataid[g]
+                start, count = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
+                rot = np.empty(9)
+                mujoco.mju_quat2Mat(rot, m.geom_quat[g])
+                verts = m.mesh_vert[start : start + count] @ rot.reshape(3, 3).T + m.geom_pos[g]
+                extent = float(np.linalg.norm(verts, axis=1).max())
+            else:  # any other primitive: MuJoCo's bounding sphere of the geom
+                extent = float(np.linalg.norm(m.geom_pos[g]) + m.geom_rbound[g])
+            reach = max(reach, extent + float(m.geom_margin[g]))
+        return reach
 
-    def _slow_interval(self, origin: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
-        """Travel interval [s_in, s_out] (m) where the tip centre is inside the standoff sphere."""
-        radius = self._sphere_radius + self.tip_radius + self.settings.standoff
-        rel = origin - self._sphere_center
-        b = float(direction @ rel)
-        disc = b * b - (float(rel @ rel) - radius * radius)
-        if disc <= 0.0:  # the ray misses the sphere: nothing to approach
-            return 0.0, 0.0
-        root = math.sqrt(disc)
-        return max(-b - root, 0.0), max(-b + root, 0.0)
+    def set_search_region(self, center: np.ndarray, radius: float) -> None:
+        """The ball the robot knows holds the object: ``center`` (3,) world m, ``radius`` m.
+
+        The search region is this ball grown by the tip radius and ``standoff``. It must hold the
+        object (at its true pose) for every contact to be found; the probe never checks this.
+        """
+        c = np.asarray(center, dtype=float)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            raise ValueError(f"search region center {center!r}: expected 3 finite numbers (m)")
+        if not (isinstance(radius, numbers.Real) and math.isfinite(radius) and radius >= 0.0):
+            raise ValueError(f"search region radius={radius!r}: expected a finite number >= 0 (m)")
+        self._search_center = c.copy()
+        self._search_radius = float(radius)
 
     def _contact_force(self) -> tuple[float, int]:
         """Summed normal force (N) of the tip's contacts and the index of the largest one."""
@@ -168,7 +228,18 @@ class Probe:
         mujoco.mj_resetData(model, data)
         data.mocap_pos[self._mocap] = origin
         mujoco.mju_quatZ2Vec(data.mocap_quat[self._mocap], direction)
-        s_in, s_out = self._slow_interval(origin, direction)
+        # What the robot knows: the search region (setpoint travel where it is slow, and where it
+        # ends: once the finger, lagging by _lag, has left the region; 0 if the ray misses it).
+        search = _ball_interval(
+            origin, direction, self._search_center,
+            self._search_radius + self.tip_radius + s.standoff,
+        )  # fmt: skip
+        s_in, s_end = (search[0], search[1] + self._lag) if search else (0.0, 0.0)
+        # Batching only: travel of the tip centre inside the contact ball (none: inf, inf).
+        ball = _ball_interval(
+            origin, direction, model.body_pos[self._object_body], self.contact_radius
+        )
+        c_in, c_out = ball if ball else (math.inf, math.inf)
         dt, limit = float(model.opt.timestep), self.travel_limit
         # Far more steps than any touch needs (approach at probe_speed, retract, settling).
         budget = int(4.0 * limit * (1 / s.probe_speed + 1 / s.approach_speed) / dt) + 1000
@@ -190,9 +261,9 @@ class Probe:
                     f"touch did not finish in {budget} steps; MuJoCo warnings: {_warnings(data)}"
                 )
 
-        # Approach. Chunks end at or before the step at which the setpoint crosses s_in or the
-        # travel limit, so the speed switch and the end come at the same step as single stepping.
-        s_out = s_out + self._lag if s_out > 0.0 else 0.0  # until the finger has left the sphere
+        # Approach. The decisions (speed, end) depend on the setpoint act[0] only, and a chunk
+        # ends at or before the step at which the setpoint crosses the next threshold, so every
+        # step gets the ctrl of single stepping.
         while True:
             if data.ncon:  # MuJoCo's contacts of the tip with the hulls
                 force, best = self._contact_force()
@@ -201,7 +272,7 @@ class Probe:
                     point, normal = self._surface_point(best)
                 if force >= s.force_threshold:
                     break
-            if act[0] >= s_out:  # the finger has passed the sphere: nothing more to touch
+            if act[0] >= s_end:  # the finger has left the search region: nothing to touch
                 break
             if act[0] >= limit:  # the setpoint stops at the travel limit: let the finger arrive
                 if qpos[0] >= limit - _SETTLE_TOL:
@@ -209,12 +280,15 @@ class Probe:
                 ctrl[0] = 0.0
                 advance(1)
                 continue
-            if act[0] >= s_in:  # inside the standoff sphere: slow, watch every step
-                ctrl[0] = s.probe_speed
-                advance(1)
-            else:  # free space: run the setpoint to the sphere (the finger lags behind it)
-                ctrl[0] = s.approach_speed
-                advance(max(int((min(s_in, limit) - act[0]) / (s.approach_speed * dt)), 1))
+            speed = s.probe_speed if act[0] >= s_in else s.approach_speed
+            ctrl[0] = speed
+            # The finger (behind its setpoint) can touch only while inside the contact ball.
+            if c_in - _GUARD <= act[0] and qpos[0] <= c_out + _GUARD:
+                advance(1)  # contact possible: read the contacts after every step
+                continue
+            # No contact can exist before the setpoint reaches the next threshold.
+            ahead = [b for b in (s_in, c_in - _GUARD, s_end, limit) if b > act[0]]
+            advance(max(int((min(ahead) - act[0]) / (speed * dt)), 1))
         travel = float(qpos[0])
 
         # Retract.

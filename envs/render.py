@@ -18,7 +18,7 @@ from envs.scene import CAMERAS, ESTIMATE_RGBA, GHOSTS, INITIAL_RGBA
 RAY_RGBA = np.array([0.10, 0.30, 0.95, 1.0], dtype=np.float32)
 POINT_RGBA = np.array([0.0, 0.0, 0.0, 1.0], dtype=np.float32)
 RAY_WIDTH = 0.0015  # m, radius of the capsule drawn for a ray
-RAY_LENGTH = 0.3  # m, drawn length of a ray that misses the object's bounding sphere
+RAY_LENGTH = 0.3  # m, drawn length of a ray that misses the probe's search region
 POINT_RADIUS = 0.005  # m
 
 
@@ -77,9 +77,9 @@ class SceneRenderer:
             for n in GHOSTS
         }
         self._ghost_alpha = {"estimate": ESTIMATE_RGBA[3], "initial": INITIAL_RGBA[3]}
-        #: (centre (3,), radius) of the object's bounding sphere (m): rays are drawn up to its far
-        #: side; the env sets it at reset.
-        self.object_sphere = (np.zeros(3), 0.0)
+        #: (centre (3,), radius) of the probe's search region (m, around the prior, never the
+        #: truth): rays are drawn up to its far side; the env sets it at reset.
+        self.search_region = (np.zeros(3), 0.0)
         self.set_overlay()
 
     def set_overlay(self, estimate=None, initial=None, rays=(), points=()) -> None:
@@ -124,9 +124,9 @@ class SceneRenderer:
                 f"overlay of {len(self._rays)} rays + {len(self._points)} points exceeds the "
                 f"scene's {scene.maxgeom - scene.ngeom} free geoms"
             )
-        center, radius = self.object_sphere
+        center, radius = self.search_region
         for origin, direction in self._rays:
-            # Up to where the ray leaves the bounding sphere; RAY_LENGTH if it misses the sphere.
+            # Up to where the ray leaves the search region; RAY_LENGTH if it misses the region.
             b = direction @ (center - origin)
             disc = b * b - (center - origin) @ (center - origin) + radius * radius
             length = b + np.sqrt(disc) if disc > 0.0 and b + np.sqrt(disc) > 0.0 else RAY_LENGTH

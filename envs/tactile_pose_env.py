@@ -39,11 +39,23 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     true pose and a probe finger: a capsule with a spherical tip on a slide joint, driven by a
     servo.
     Each step the agent chooses a ray; the probe's base is placed at the ray origin, the finger
-    physically drives along the ray (a guarded move: fast in free space, slow near the object)
-    until its summed contact normal force reaches ``force_threshold`` or it has reached its
-    ``travel_limit`` or passed the object's bounding sphere, then retracts. The env returns the
-    contact read from MuJoCo's contacts (noisy point, normal, peak force). This is the setting of
-    Murali & Kaboli, "Comparison of Information-Gain Criteria for Action Selection" (§III).
+    physically drives along the ray, then retracts. The env returns the contact read from MuJoCo's
+    contacts (noisy point, normal, peak force). This is the setting of Murali & Kaboli,
+    "Comparison of Information-Gain Criteria for Action Selection" (§III).
+
+    The guarded move uses only what the robot knows, the ray and the prior: the *search region* is
+    the ball about the prior position `prior_pose[:3]` of radius
+    r_obj + sqrt(3) `prior_translation_range` + `tip_radius` + `standoff`, with r_obj the
+    object's bounding radius (of its reference mesh and its collision hulls) about its frame
+    origin, its volume centroid. The true position lies
+    within sqrt(3) `prior_translation_range` of the prior's, so the object lies inside the region.
+    The finger moves at `approach_speed` outside the region and at `probe_speed` inside it; the
+    approach ends when the summed contact normal force reaches `force_threshold` (a contact), at
+    `travel_limit`, or once the finger has left the region (nothing can lie beyond it). A ray
+    that misses the search region cannot touch anything, so it ends at once: travel 0,
+    `sim_time` 0. Hence `travel`, `sim_time` and the reward depend on the true pose only through
+    the contact itself (where along the ray it happened); a miss through the region costs the
+    full slow crossing of it.
 
     ## Action Space
     `Box(low, high, (6,), float64)`: a ray. The direction need not be normalized.
@@ -74,11 +86,13 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
 
     ## Info
     `object_pose` (7,) true pose [x, y, z, qw, qx, qy, qz]; `true_point` (3,) noise-free contact
-    point on the object surface (m, NaN if none); `travel` probe travel along the ray (m);
-    `sim_time` simulated duration of the touch, approach + retract (s); `touches` steps so far.
+    point on the object surface (m, NaN if none); `travel` probe travel along the ray at the end of
+    the approach (m); `sim_time` simulated duration of the touch, approach + retract (s);
+    `touches` steps so far.
 
     ## Rewards
-    `-sim_time` of the touch: touches cost time, which is why they should be chosen well.
+    `-sim_time` of the touch: touches cost time, which is why they should be chosen well (a miss
+    through the search region costs more than most contacts; see Description).
 
     ## Starting State
     `reset(seed=...)` draws, from `self.np_random` only: the true pose, upright at the world origin
@@ -104,10 +118,12 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     | `force_threshold` | 1.0 | summed normal force that ends the approach (N) |
     | `travel_limit` | 1.0 | longest travel along the ray (m) |
     | `tip_radius` | 0.004 | radius of the spherical fingertip (m) |
-    | `standoff` | 0.02 | slow-down distance outside the object's bounding sphere (m) |
+    | `standoff` | 0.02 | margin of the search region beyond the ball known to hold the object (m) |
 
     Physics: timestep 5 ms, implicitfast integrator, no gravity; see `envs.probe` for the guarded
-    move and how the contact point is corrected onto the surface, `envs.scene` for the model.
+    move, how the contact point is corrected onto the surface and how steps are batched (using the
+    true geometry to batch steps where no contact can exist, which never changes the trajectory),
+    `envs.scene` for the model.
 
     ## Rendering
     `render()` returns uint8 (height, width, 3) through MuJoCo's offscreen renderer (EGL when
@@ -182,7 +198,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self.data = mujoco.MjData(self.model)
         self.probe = Probe(self.model, self.data, settings)
         self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
-        # Bounding sphere of the object about its frame origin (m).
+        # Bounding radius r_obj of the object about its frame origin, its volume centroid (m).
         self._object_radius = float(np.linalg.norm(self.object_mesh.vertices, axis=1).max())
         self._renderer = SceneRenderer(self.model, int(width), int(height), camera)
         self._frame_callback: Callable[[np.ndarray], None] | None = None
@@ -224,8 +240,12 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self._rot = true_rot.as_matrix()
         self.model.body_pos[self._object_body] = self._pose[:3]
         self.model.body_quat[self._object_body] = self._pose[3:]
-        self.probe.set_object_sphere(self._pose[:3], self._object_radius)
-        self._renderer.object_sphere = (self._pose[:3].copy(), self._object_radius)
+        # The ball the robot knows holds the object (reference surface and collision hulls):
+        # |p_true - p_prior| <= sqrt(3) range.
+        r_obj = max(self._object_radius, self.probe.hull_radius)
+        reach = r_obj + math.sqrt(3.0) * self.prior_translation_range
+        self.probe.set_search_region(self._prior[:3], reach)
+        self._renderer.search_region = (self._prior[:3].copy(), reach)
         mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
         self._touches = 0

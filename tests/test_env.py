@@ -179,7 +179,8 @@ def test_misses_are_normal_steps(env):
     R = pose_matrix(info["object_pose"])[:3, :3]
     rng = np.random.default_rng(4)
     mesh = env.unwrapped.object_mesh
-    # Away from the object, and through its bounding sphere but clear of the surface.
+    # Away from the search region (ends at once, travel 0), and through the object's bounding
+    # sphere but clear of the surface (crosses the search region).
     actions = [np.array([0.3, 0.0, 0.0, 1.0, 0.0, 0.0])]
     while len(actions) < 3:
         a = np.r_[rng.uniform(-0.3, 0.3, 3), rng.normal(size=3)]
@@ -198,7 +199,36 @@ def test_misses_are_normal_steps(env):
         np.testing.assert_array_equal(obs["normal"], 0.0)
         assert np.all(np.isnan(info["true_point"]))
         assert not terminated and not truncated and reward == -info["sim_time"] <= 0.0
-    assert info["travel"] > 0.0  # the last ones crossed the bounding sphere
+    assert info["travel"] > 0.0 and info["sim_time"] > 0.0  # the last ones crossed the region
+
+
+def test_touch_cost_depends_on_the_prior_not_on_the_truth(env):
+    """Two episodes, priors p1 != p2 (truth at the origin in both): a miss ray placed the same
+    relative to the prior costs the same sim_time and travel, though it lies differently relative
+    to the truth; and it costs the slow crossing of the search region, not zero."""
+    u = env.unwrapped
+    results = []
+    for seed in (6, 7):
+        obs, _ = env.reset(seed=seed)
+        prior = obs["prior_pose"][:3]
+        # 0.19 m above the prior: clear of the bunny (radius 0.126 m) wherever the truth lies.
+        action = np.r_[prior + [0.45, 0.0, 0.19], -1.0, 0.0, 0.0]
+        obs, reward, _, _, info = env.step(action)
+        assert obs["contact"] == 0 and reward == -info["sim_time"]
+        results.append((prior, info))
+    (p1, info1), (p2, info2) = results
+    assert np.max(np.abs(p1 - p2)) > 0.02  # the truth sits differently relative to the rays
+    assert info1["travel"] == pytest.approx(info2["travel"], abs=1e-9)
+    assert info1["sim_time"] == pytest.approx(info2["sim_time"], abs=1.01 * u.model.opt.timestep)
+    radius = (
+        max(np.linalg.norm(u.object_mesh.vertices, axis=1).max(), u.probe.hull_radius)
+        + np.sqrt(3.0) * u.prior_translation_range
+        + u.probe.tip_radius
+        + u.probe.settings.standoff
+    )
+    chord = 2.0 * np.sqrt(radius**2 - 0.19**2)  # of the search region, crossed at probe_speed
+    assert info1["travel"] == pytest.approx(0.45 + chord / 2.0, abs=2e-3)
+    assert info1["sim_time"] > chord / u.probe.settings.probe_speed
 
 
 @pytest.mark.parametrize(

@@ -8,10 +8,11 @@ import pytest
 import trimesh
 
 from envs.objects import ObjectAsset, resolve_object
-from envs.probe import Probe, ProbeSettings
+from envs.probe import _GUARD, Probe, ProbeSettings
 from envs.scene import SceneConfig, build_scene, compile_scene
 
 HALF = 0.05  # m, half side of the test cube
+RANGE = 0.05  # m, prior translation range per axis for the search-region tests
 
 
 @pytest.fixture(scope="module")
@@ -30,17 +31,22 @@ def box_asset(tmp_path_factory):
     )
 
 
-def make_probe(asset, settings=None, **config):
-    """(probe, model, data, config) for ``asset`` fixed at the world origin."""
+def make_probe(asset, settings=None, center=(0.0, 0.0, 0.0), slack=0.0, **config):
+    """(probe, model, data, config) for ``asset`` fixed at the world origin; the search region is
+    its bounding sphere grown by ``slack`` (m) about ``center`` (what a prior would give)."""
     settings = ProbeSettings() if settings is None else settings
     cfg = SceneConfig(**config)
     model = compile_scene(build_scene(asset, cfg))
     data = mujoco.MjData(model)
     probe = Probe(model, data, settings)
-    probe.set_object_sphere(
-        np.zeros(3), np.linalg.norm(asset.reference_mesh.vertices, axis=1).max()
-    )
+    radius = np.linalg.norm(asset.reference_mesh.vertices, axis=1).max()
+    probe.set_search_region(np.asarray(center, float), float(radius + slack))
     return probe, model, data, cfg
+
+
+def set_true_position(model, position):
+    """Move the (static) object body to ``position`` (3,) m, as the env does at reset."""
+    model.body_pos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")] = position
 
 
 @pytest.fixture(scope="module")
@@ -85,21 +91,64 @@ def test_box_contact_is_on_the_face_with_its_normal(box_probe, origin, direction
     assert res.sim_time > 2 * res.travel / probe.settings.approach_speed
 
 
-def test_chunked_stepping_equals_single_stepping(box_probe):
-    """A frame callback every timestep forces single steps: the touch must not change at all."""
-    probe, model, _, _ = box_probe
+@pytest.mark.parametrize(
+    "center, slack",
+    [((0.0, 0.0, 0.0), 0.0), ((0.04, -0.03, 0.05), np.sqrt(3.0) * RANGE)],  # exact / a prior's
+)
+def test_chunked_stepping_equals_single_stepping(box_asset, center, slack):
+    """A frame callback every timestep forces single steps: the touch must not change at all,
+    hits and misses, with the chunks inside the search region but outside the contact ball."""
+    probe, model, data, _ = make_probe(box_asset, center=center, slack=slack)
     rng = np.random.default_rng(0)
-    calls = []
-    for _ in range(6):
+    calls, lead = [], []
+
+    def on_frame():
+        calls.append(1)
+        if data.ctrl[0] >= 0.0:  # approach: the finger trails its setpoint (batching relies on it)
+            lead.append(data.qpos[0] - data.act[0])
+
+    contacts = 0
+    for _ in range(8):
         origin = rng.uniform(-0.3, 0.3, 3) + np.array([0.0, 0.0, 0.35])
-        direction = unit(-origin + rng.uniform(-0.06, 0.06, 3))
+        direction = unit(-origin + rng.uniform(-0.12, 0.12, 3))
         fast = probe.touch(origin, direction)
-        slow = probe.touch(origin, direction, lambda: calls.append(1), model.opt.timestep)
+        slow = probe.touch(origin, direction, on_frame, model.opt.timestep)
         for field in dataclasses.fields(fast):
             a, b = getattr(fast, field.name), getattr(slow, field.name)
             assert np.array_equal(a, b, equal_nan=True), field.name
         assert len(calls) == slow.steps + 1  # one before each step, plus the final one
         calls.clear()
+        contacts += fast.contact
+    assert 0 < contacts < 8  # both hits and misses
+    assert max(lead) < _GUARD
+
+
+def test_touch_cost_depends_on_the_truth_only_through_the_contact(box_asset):
+    """Same search region, true cube at two positions: a miss costs the same; a hit's travel and
+    duration change by the shift of the contact along the ray, covered at probe_speed."""
+    probe, model, _, _ = make_probe(box_asset, slack=np.sqrt(3.0) * RANGE)
+    s = probe.settings
+    head_on = (np.array([0.4, 0.01, -0.02]), np.array([-1.0, 0.0, 0.0]))
+    beside = (np.array([0.4, 0.12, 0.0]), np.array([-1.0, 0.0, 0.0]))  # clear of both cubes
+    results = []
+    for x in (-RANGE, 0.6 * RANGE):
+        set_true_position(model, [x, 0.0, 0.0])
+        results.append((probe.touch(*head_on), probe.touch(*beside)))
+    set_true_position(model, [0.0, 0.0, 0.0])
+    (hit_a, miss_a), (hit_b, miss_b) = results
+    for field in dataclasses.fields(miss_a):
+        a, b = getattr(miss_a, field.name), getattr(miss_b, field.name)
+        assert np.array_equal(a, b, equal_nan=True), field.name
+    # The miss crossed the whole search region, at probe_speed.
+    radius = HALF * np.sqrt(3.0) + np.sqrt(3.0) * RANGE + probe.tip_radius + s.standoff
+    half_chord = np.sqrt(radius**2 - 0.12**2)
+    assert not miss_a.contact and miss_a.travel == pytest.approx(0.4 + half_chord, abs=2e-3)
+    assert miss_a.sim_time > 2.0 * half_chord / s.probe_speed
+    assert hit_a.contact and hit_b.contact
+    shift = 1.6 * RANGE  # the first cube is this much farther along the ray (-x)
+    assert hit_a.travel - hit_b.travel == pytest.approx(shift, abs=1e-4)
+    expected = shift / s.probe_speed + shift / s.approach_speed  # approach slow, retract fast
+    assert hit_a.sim_time - hit_b.sim_time == pytest.approx(expected, abs=2 * model.opt.timestep)
 
 
 def test_frame_callback_cadence(box_probe):
@@ -115,14 +164,33 @@ def test_frame_callback_cadence(box_probe):
 
 def test_misses(box_probe):
     probe, _, _, _ = box_probe
-    # Through the standoff sphere, beside the cube: the finger passes the sphere, then retracts.
+    # Through the search region, beside the cube: the finger leaves the region, then retracts.
     side = probe.touch(np.array([0.3, 0.075, 0.075]), np.array([-1.0, 0.0, 0.0]))
     assert not side.contact and side.force == 0.0
     assert np.all(np.isnan(side.point)) and np.all(np.isnan(side.normal))
     assert 0.3 < side.travel < 0.3 + 0.2 and side.sim_time > 0.0
-    # Away from the sphere: nothing to approach.
+    # Away from the search region: nothing can be touched, the touch ends at once.
     away = probe.touch(np.array([0.3, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
-    assert not away.contact and away.travel == 0.0 and away.steps == 0
+    assert not away.contact and away.travel == 0.0 and away.steps == 0 and away.sim_time == 0.0
+
+
+def test_without_a_search_region_the_finger_searches_to_the_travel_limit(box_asset):
+    probe, model, data, _ = make_probe(box_asset, travel_limit=0.3)
+    probe = Probe(model, data, probe.settings)  # no set_search_region: all of space
+    res = probe.touch(np.array([0.3, 0.2, 0.0]), np.array([-1.0, 0.0, 0.0]))  # beside the cube
+    assert not res.contact and res.travel == pytest.approx(0.3, abs=1e-3)
+    assert res.sim_time > 0.3 / probe.settings.probe_speed
+
+
+@pytest.mark.parametrize(
+    "center, radius, fragment",
+    [((0.0, 0.0), 0.1, "(0.0, 0.0)"), ((0.0, np.nan, 0.0), 0.1, "nan"), ((0, 0, 0), -1.0, "-1.0")],
+)
+def test_search_region_is_validated(box_probe, center, radius, fragment):
+    probe, _, _, _ = box_probe
+    with pytest.raises(ValueError) as err:
+        probe.set_search_region(center, radius)
+    assert fragment in str(err.value)
 
 
 def test_travel_limit_stops_the_finger(box_asset):
