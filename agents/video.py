@@ -15,7 +15,6 @@ with ``spawn`` (EGL + fork hangs); :mod:`agents.batch` does the latter.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -28,27 +27,6 @@ MACRO_BLOCK = 16
 LEGEND = (
     "red: true pose   blue ghost: prior   green ghost: estimate   blue line: ray   black: contacts"
 )
-
-
-def gl_backend_error(timeout_s: float = 60.0) -> str | None:
-    """None if MuJoCo can render offscreen here (tried in a fresh subprocess), else the reason."""
-    import subprocess
-    import sys
-
-    code = (
-        "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); "
-        "r = mujoco.Renderer(m, 16, 16); r.render(); r.close()"
-    )
-    try:
-        out = subprocess.run(
-            [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout_s
-        )
-    except subprocess.TimeoutExpired:
-        return f"creating a MuJoCo renderer took more than {timeout_s} s"
-    if out.returncode != 0:
-        tail = out.stderr.strip().splitlines()[-1:] or ["no message"]
-        return f"MuJoCo cannot render (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {tail[0]}"
-    return None
 
 
 def check_frame_size(width: int, height: int) -> None:

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _gl import gl_backend_error
 
 from agents.batch import BatchConfig, run_batch
 from agents.rollout import CSV_COLUMNS, RolloutSettings
-from agents.video import gl_backend_error
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow

@@ -1,36 +1,18 @@
 """Offscreen rendering, the Fig. 1 overlays and the frame callback."""
 
-import os
-import subprocess
-import sys
-
 import gymnasium
 import numpy as np
 import pytest
+from _gl import require_gl
 
 import envs  # noqa: F401  (registers TactilePose-v0)
 
 
-def _gl_error() -> str | None:
-    """None if MuJoCo can create an offscreen context here (tried in a subprocess), else why not."""
-    code = (
-        "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); "
-        "r = mujoco.Renderer(m, 16, 16); r.render(); r.close()"
-    )
-    try:
-        out = subprocess.run(
-            [sys.executable, "-c", code], capture_output=True, text=True, timeout=60
-        )
-    except subprocess.TimeoutExpired:
-        return "creating a MuJoCo renderer took more than 60 s"
-    if out.returncode:
-        last = (out.stderr.strip().splitlines() or ["no message"])[-1]
-        return f"no OpenGL backend for MuJoCo (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {last}"
-    return None
+@pytest.fixture(autouse=True)
+def _gl():
+    require_gl()
 
 
-GL_ERROR = _gl_error()
-needs_gl = pytest.mark.skipif(GL_ERROR is not None, reason=str(GL_ERROR))
 RAY = np.array([0.25, 0.02, 0.03, -1.0, 0.0, 0.0])
 
 
@@ -42,7 +24,6 @@ def env():
     e.close()
 
 
-@needs_gl
 def test_frame_is_a_nonconstant_rgb_image(env):
     frame = env.render()
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
@@ -52,7 +33,6 @@ def test_frame_is_a_nonconstant_rgb_image(env):
     assert np.sum((centre[:, 0] > 150) & (centre[:, 0] > centre[:, 1] + 60)) > 500
 
 
-@needs_gl
 def test_overlays_change_the_frame_and_hide_again(env):
     env.set_overlay()
     plain = env.render()
@@ -85,7 +65,6 @@ def test_bad_overlays_raise(env):
         env.set_overlay(points=np.zeros((2, 2)))
 
 
-@needs_gl
 def test_frame_callback_streams_the_moving_probe(env):
     env.reset(seed=0)
     frames = []
@@ -104,7 +83,6 @@ def test_frame_callback_streams_the_moving_probe(env):
     assert len(frames) == count
 
 
-@needs_gl
 def test_rendering_does_not_change_the_physics(env):
     env.reset(seed=2)
     headless = env.step(RAY)
@@ -119,7 +97,6 @@ def test_rendering_does_not_change_the_physics(env):
     assert headless[1] == rendered[1] and headless[4]["travel"] == rendered[4]["travel"]
 
 
-@needs_gl
 def test_close_frees_and_render_recreates(env):
     env.close()
     assert env.render().shape == (240, 320, 3)

@@ -7,9 +7,10 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 import pytest
+from _gl import require_gl
 
 from agents.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
-from agents.video import Annotator, check_frame_size, gl_backend_error
+from agents.video import Annotator, check_frame_size
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,9 +26,7 @@ def read_frames(path) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def gl():
-    reason = gl_backend_error()
-    if reason is not None:
-        pytest.skip(f"no GL backend for offscreen rendering: {reason}")
+    require_gl()
 
 
 def test_render_episode_writes_moving_frames(gl, tmp_path):
