@@ -28,17 +28,51 @@ taken. So that one touch is in effect random as well; the paper does not say how
 
 Safeguards against misses (not in the paper; each can be switched off). Information gain prefers
 touches far from the contacts so far, i.e. near the silhouette of the *estimated* object, which
-miss the true one whenever the estimate is off; a miss adds nothing, the belief stays the same and
-the next decision picks a similar ray. Measured on the bunny with the paper's prior (16 episodes x
-30 touches, KL, 500 candidates): the plain planner made 15.0 contacts per episode (min 4) and
-reached median ADI 15.2 mm at touch 15; with the three defaults below 24.8 contacts (min 10) and
-10.2 mm (random agent with the same safeguards: 27.2 contacts, 8.9 mm).
+miss the true one whenever the estimate is off; a miss adds nothing to TIQF, and the next decision
+would pick a similar ray.
 
 * ``min_incidence_cos`` = 0.3: a candidate hit meeting the surface at more than ~73° from its
   normal (grazing) counts as a miss.
 * ``hit_offset`` = 0.01 m: a candidate counts as a hit only if the ray shifted 1 cm sideways in
   four directions hits too (:func:`agents.planner.hypothetical_contacts`).
 * ``random_after_miss`` = True: after a touch that missed, the next one is a random hit.
+
+The InfoGainAgent checks ``hit_offset`` lazily, in score order (same choices: 0 of 4200 result
+rows changed); decision with 1000 candidates after 30 touches (``scripts/_bench_agents.py``):
+median 2.0-3.6 ms per criterion on a shared 2-core machine, was 3.0-6.3 ms.
+
+Why the info-gain agents did worse than random touches, and the fix (issue 4). On the paper's
+experiment (bunny, ±50 mm / ±30° prior, 5 mm noise) the KL agent's estimate at touch 15 sat in a
+wrong registration basin in 11 of 12 episodes: re-registering the same contacts from the true pose
+gave a lower residual and ADI 3.7 mm instead of 11.8 mm (random touches: 8 of 12). With ~12 points
+and 5 mm noise the residual alone barely separates the basins (restarting on every update: KL
+11.4 mm), but the wrong estimates contradict the probe: their surface crosses earlier contact
+rays before the measured point, or lies under rays that touched nothing; the true pose never
+does. Info-gain suffers more because its silhouette rays, aimed at a wrong estimate, miss (15.0
+contacts in 20 touches vs 17.7) and feed the wrong basin. The fix is in the estimator (it helps
+random touches too); the planner stays the paper's one-step lookahead:
+
+* ``free_space_margin`` = 0.015 m (3σ): :meth:`TouchAgent.free_space_penalty` counts, for a pose,
+  the contact rays whose first hit lies > 15 mm before the measured point and the missed rays that
+  hit, each like one outlier residual of 15 mm; TIQF adds it to the residual when it picks among
+  restart hypotheses (``penalty`` of :class:`tiqf.TIQF`) and restarts whenever it is > 0.
+* ``prior_max_deg`` = 60°: a rotation farther from the prior's is outside the prior's support
+  (the env's ±30° per Euler axis is at most 52° away) and costs 1 m².
+* :data:`DEFAULT_TIQF_KWARGS` (restart rings at 15°, 30°, 45°; 15 iterations before pruning, so
+  the right hypothesis converges before it is compared) and ``n_model_points`` 20 000 (was 3000).
+
+Measured with :func:`agents.batch.run_batch` (30 paired runs x 20 touches, 500 candidates), median
+ADI at touch 15 and success (ADI < 1 cm), before -> after: KL 11.8 mm 23 % -> 5.3 mm 90 %, Rényi
+11.8 23 % -> 5.3 87 %, Fisher 12.2 23 % -> 5.7 87 %, Bhattacharyya 11.8 23 % -> 5.3 90 %,
+Wasserstein 11.9 37 % -> 5.4 83 %, EIG 11.6 27 % -> 5.6 87 %, random 10.3 47 % -> 6.5 93 %. Median
+rotation error at 15: KL 33.6° -> 8.7°, random 33.8° -> 12.5°; contacts per 20 touches: KL 15.0 ->
+17.3, random 17.7 -> 18.2. The mean rotation error still peaks at touches 5-10 (5-8 contacts).
+
+Not the default: ``pose_samples`` = K > 1 averages each ray's gain over the estimate and K - 1
+poses drawn from the belief (:func:`agents.planner.expected_scores`, a miss counts D = 0), the
+expectation over the outcome. It favours long shots (high gain, 30-70 % predicted hits) on an
+overconfident belief: KL, K = 8, 4x inflated covariance, same 30 runs: 15.0 contacts, 6.1 mm, 70 %
+(16x: 15.5, 6.7 mm, 67 %).
 """
 
 from __future__ import annotations
@@ -49,10 +83,22 @@ import numpy as np
 import trimesh
 
 from agents.candidates import DEFAULT_MARGIN, WORKSPACE_HALF, BoxRaySampler
-from agents.planner import RayCaster, hypothetical_contacts, lookahead_scores
+from agents.planner import (
+    RayCaster,
+    expected_scores,
+    hypothetical_contacts,
+    lookahead_scores,
+    robust_hits,
+)
 from tiqf import TIQF
 from tiqf.divergences import CRITERIA
 from tiqf.quaternion import pose_to_matrix
+
+_EDGE_CHUNK = 32  # candidates per round of the lazy hit_offset check
+
+DEFAULT_TIQF_KWARGS = {"restarts": 18, "restart_deg": 45.0, "prune_after": 15}
+"""TIQF settings of the agents beyond TIQF's defaults: restart rings at 15°, 30°, 45° (see module
+docstring); ``tiqf_kwargs`` overrides them."""
 
 
 def _check_rng(rng) -> np.random.Generator:
@@ -81,12 +127,19 @@ class TouchAgent:
         workspace_half: half side of the workspace cube (m).
         min_incidence_cos, hit_offset (m), random_after_miss: the safeguards against misses
             described in the module docstring.
-        tiqf_kwargs: further keyword arguments for :class:`tiqf.TIQF`.
+        pose_samples: 1 = the paper's hypothetical touch at the estimate; K > 1 = the gain
+            averaged over the estimate and K - 1 poses drawn from the belief (not the default,
+            see the module docstring); pose_inflation: variance factor of those draws.
+        free_space_margin: tolerance (m) of :meth:`free_space_penalty`; None: no penalty.
+        prior_max_deg: support of the prior's rotation (deg) for :meth:`pose_penalty`; None: off.
+        tiqf_kwargs: keyword arguments for :class:`tiqf.TIQF`, over :data:`DEFAULT_TIQF_KWARGS`.
 
     Attributes:
         filter: the :class:`tiqf.TIQF` (built once, reset per episode).
         last_decision: dict of the last :meth:`act`: ``candidates`` (C, 6) rays, ``points`` (C, 3)
-            hypothetical contacts at the estimate (NaN = miss or dropped by the safeguards),
+            hypothetical contacts at the estimate (NaN = miss or dropped by the safeguards;
+            the InfoGainAgent applies ``hit_offset`` only to the best-scoring candidates, in
+            score order, until one passes),
             ``scores`` (C,) (−inf where not scored; all −inf for a random choice), ``chosen``
             index, ``decide_ms``.
         last_decide_ms: wall time of the last :meth:`act` (sampling, ray casting, lookahead,
@@ -105,27 +158,47 @@ class TouchAgent:
         noise_std: float = 0.005,
         box_margin: float = DEFAULT_MARGIN,
         jitter_deg: float = 0.0,
-        n_model_points: int = 3000,
+        n_model_points: int = 20000,
         model_seed: int = 0,
         sigma0: float = 1e4,
         workspace_half: float = WORKSPACE_HALF,
         min_incidence_cos: float = 0.3,
         hit_offset: float = 0.01,
         random_after_miss: bool = True,
+        pose_samples: int = 1,
+        pose_inflation: float = 4.0,
+        free_space_margin: float | None = 0.015,
+        prior_max_deg: float | None = 60.0,
         tiqf_kwargs: dict | None = None,
     ) -> None:
         if not isinstance(object_mesh, trimesh.Trimesh):
             raise ValueError(f"object_mesh must be a trimesh.Trimesh, got {type(object_mesh)!r}")
-        if not isinstance(n_candidates, int | np.integer) or n_candidates < 1:
-            raise ValueError(f"n_candidates must be a positive integer, got {n_candidates!r}")
-        if not isinstance(n_random_touches, int | np.integer) or n_random_touches < 0:
-            raise ValueError(f"n_random_touches must be an integer >= 0, got {n_random_touches!r}")
-        if not isinstance(n_model_points, int | np.integer) or n_model_points < 3:
-            raise ValueError(f"n_model_points must be an integer >= 3, got {n_model_points!r}")
-        if not (np.isfinite(min_incidence_cos) and -1.0 <= min_incidence_cos < 1.0):
-            raise ValueError(f"min_incidence_cos must be in [-1, 1), got {min_incidence_cos!r}")
-        if not (np.isfinite(hit_offset) and hit_offset >= 0.0):
-            raise ValueError(f"hit_offset must be a finite length >= 0 m, got {hit_offset!r}")
+        integers = (
+            ("n_candidates", n_candidates, 1),
+            ("n_random_touches", n_random_touches, 0),
+            ("n_model_points", n_model_points, 3),
+            ("pose_samples", pose_samples, 1),
+        )
+        for name, value, low in integers:
+            if not isinstance(value, int | np.integer) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        optional = (free_space_margin, prior_max_deg)
+        checks = (
+            ("min_incidence_cos", min_incidence_cos, -1.0 <= min_incidence_cos < 1.0, "in [-1, 1)"),
+            ("hit_offset", hit_offset, hit_offset >= 0.0, "a length >= 0 m"),
+            ("pose_inflation", pose_inflation, pose_inflation > 0.0, "a factor > 0"),
+            ("free_space_margin", free_space_margin, optional[0] is None or optional[0] > 0.0,
+             "a length > 0 m or None"),
+            ("prior_max_deg", prior_max_deg, optional[1] is None or optional[1] > 0.0,
+             "an angle > 0 deg or None"),
+        )  # fmt: skip
+        for name, value, ok, want in checks:
+            if not (ok and (value is None or np.isfinite(value))):
+                raise ValueError(f"{name} must be {want}, got {value!r}")
+        self.free_space_margin = None if free_space_margin is None else float(free_space_margin)
+        self.prior_max_deg = None if prior_max_deg is None else float(prior_max_deg)
+        self.pose_samples = int(pose_samples)
+        self.pose_inflation = float(pose_inflation)
         self.rng = np.random.default_rng() if rng is None else _check_rng(rng)
         self.mesh = object_mesh.copy()
         self.n_candidates = int(n_candidates)
@@ -150,9 +223,12 @@ class TouchAgent:
             np.eye(4),
             sigma0=sigma0,
             noise_std=noise_std,
-            **(tiqf_kwargs or {}),
+            **({"penalty": self.pose_penalty} | DEFAULT_TIQF_KWARGS | (tiqf_kwargs or {})),
         )
         self._points = np.empty((0, 3))
+        self._contact_rays = np.empty((0, 6))  # rays that made the contacts (world)
+        self._miss_rays = np.empty((0, 6))  # rays that touched nothing (world)
+        self._last_action: np.ndarray | None = None
         self._prior: np.ndarray | None = None
         self.last_decision: dict | None = None
         self.last_decide_ms = float("nan")
@@ -173,6 +249,9 @@ class TouchAgent:
         self._prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.filter.reset(self._prior)
         self._points = np.empty((0, 3))
+        self._contact_rays = np.empty((0, 6))
+        self._miss_rays = np.empty((0, 6))
+        self._last_action = None
         self._missed = False
         self.last_decision = None
         self.last_decide_ms = float("nan")
@@ -184,14 +263,12 @@ class TouchAgent:
         start = time.perf_counter()
         T = self.estimate
         rays = self.sampler.sample(T, self.n_candidates, self.rng)  # (C, 6)
-        hits = hypothetical_contacts(  # (C, 3), NaN = miss or too risky
-            self.caster, rays, T, self.min_incidence_cos, self.hit_offset
-        )
         if len(self._points) < self.n_random_touches or (self.random_after_miss and self._missed):
+            hits = self._hits(rays, T)
             scores = np.full(len(rays), -np.inf)
             index = self._random_hit(hits)
         else:
-            scores, index = self._choose(hits)
+            scores, hits, index = self._choose(rays, T)
         self.last_decide_ms = 1e3 * (time.perf_counter() - start)
         self.last_decision = {
             "candidates": rays,
@@ -200,6 +277,7 @@ class TouchAgent:
             "chosen": index,
             "decide_ms": self.last_decide_ms,
         }
+        self._last_action = rays[index].copy()
         return rays[index].copy()
 
     def observe(self, obs: dict) -> None:
@@ -209,7 +287,11 @@ class TouchAgent:
             raise ValueError(f"obs must contain 'contact' and 'point', got keys {sorted(obs)}")
         self.last_update_ms = float("nan")
         self._missed = int(obs["contact"]) != 1
+        ray = self._last_action if self._last_action is not None else np.full(6, np.nan)
+        self._last_action = None
         if self._missed:
+            if np.isfinite(ray).all():
+                self._miss_rays = np.vstack([self._miss_rays, ray])
             return
         point = np.asarray(obs["point"], dtype=np.float64).reshape(-1)
         if point.shape != (3,) or not np.all(np.isfinite(point)):
@@ -217,6 +299,7 @@ class TouchAgent:
                 f"obs['point'] must be a finite (3,) world point, got {obs['point']!r}"
             )
         self._points = np.vstack([self._points, point])
+        self._contact_rays = np.vstack([self._contact_rays, ray])
         k = len(self._points)
         if k <= self.n_random_touches:
             return
@@ -224,6 +307,46 @@ class TouchAgent:
         start = time.perf_counter()
         self.filter.update(new)
         self.last_update_ms = 1e3 * (time.perf_counter() - start)
+
+    def pose_penalty(self, poses: np.ndarray) -> np.ndarray:
+        """Penalty (K,) m² that TIQF adds to the residual of registration hypotheses (K, 4, 4).
+
+        The sum of :meth:`free_space_penalty` (if ``free_space_margin``) and, if
+        ``prior_max_deg``, 1 m² (far above any residual) for a rotation more than
+        ``prior_max_deg`` from the prior's: outside the prior's support.
+        """
+        penalty = np.zeros(len(poses))
+        if self.free_space_margin is not None:
+            penalty += self.free_space_penalty(poses)
+        if self.prior_max_deg is not None and self._prior is not None:
+            R_rel = np.einsum("ji,kjl->kil", self._prior[:3, :3], poses[:, :3, :3])  # R0ᵀ R_k
+            cos = 0.5 * (np.trace(R_rel, axis1=1, axis2=2) - 1.0)
+            penalty += np.arccos(np.clip(cos, -1.0, 1.0)) > np.deg2rad(self.prior_max_deg)
+        return penalty
+
+    def free_space_penalty(self, poses: np.ndarray) -> np.ndarray:
+        """Penalty (K,) m² of poses (K, 4, 4) that contradict what the probe rays showed.
+
+        A touch is the first contact along its ray, and a ray that touched nothing passed the
+        object. At a pose T_k a violation is a contact ray whose first hit lies more than
+        ``free_space_margin`` before the measured point (the probe would have stopped earlier),
+        or a missed ray that hits the object. Each violation counts like one outlier residual of
+        ``free_space_margin`` in the mean squared residual: penalty = margin² · violations / N.
+        """
+        K, N = len(poses), len(self._points)
+        count = np.zeros(K)
+        known = np.isfinite(self._contact_rays).all(axis=1)
+        if N and known.any():
+            rays = self._contact_rays[known]
+            o, _ = self.caster.cast_poses(rays, poses)  # (K, n, 3) object frame
+            hit_w = np.einsum("kij,knj->kni", poses[:, :3, :3], o) + poses[:, None, :3, 3]
+            depth_hit = np.einsum("kni,ni->kn", hit_w - rays[:, :3], rays[:, 3:])  # m along ray
+            depth_meas = np.einsum("ni,ni->n", self._points[known] - rays[:, :3], rays[:, 3:])
+            count += np.sum(depth_hit < depth_meas - self.free_space_margin, axis=1)  # NaN: False
+        if len(self._miss_rays):
+            o, _ = self.caster.cast_poses(self._miss_rays, poses)
+            count += np.isfinite(o[..., 0]).sum(axis=1)
+        return self.free_space_margin**2 * count / max(N, 1)
 
     # ------------------------------------------------------------------ state
     @property
@@ -243,9 +366,14 @@ class TouchAgent:
         return len(self._points) > self.n_random_touches
 
     # ------------------------------------------------------------------ choice rules
-    def _choose(self, hits: np.ndarray) -> tuple[np.ndarray, int]:
-        """Scores (C,) and the chosen index for hypothetical contacts (C, 3) (NaN = miss)."""
+    def _choose(self, rays: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """Scores (C,), hypothetical contacts (C, 3) (NaN = miss) and the chosen index for the
+        candidate rays (C, 6) and the estimate T (4, 4)."""
         raise NotImplementedError
+
+    def _hits(self, rays: np.ndarray, T: np.ndarray) -> np.ndarray:
+        """Hypothetical contacts (C, 3) at the estimate with the miss safeguards (NaN = miss)."""
+        return hypothetical_contacts(self.caster, rays, T, self.min_incidence_cos, self.hit_offset)
 
     def _random_hit(self, hits: np.ndarray) -> int:
         """A uniformly random candidate that hits the estimate (any candidate if none hits)."""
@@ -278,11 +406,41 @@ class InfoGainAgent(TouchAgent):
         super().__init__(object_mesh, n_candidates, n_random_touches, rng, **kwargs)
         self.criterion = criterion
 
-    def _choose(self, hits: np.ndarray) -> tuple[np.ndarray, int]:
-        scores = lookahead_scores(self.filter, hits, self.criterion)
+    def _choose(self, rays: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        if self.pose_samples == 1:  # the paper's point prediction at the estimate
+            hits = hypothetical_contacts(self.caster, rays, T, self.min_incidence_cos)
+            scores = lookahead_scores(self.filter, hits, self.criterion)
+            self._drop_edge_hits(rays, T, hits, scores)
+        else:  # expectation over poses drawn from the belief (module docstring)
+            poses = self.filter.sample_poses(self.pose_samples, self.rng, self.pose_inflation)
+            scores, _ = expected_scores(
+                self.filter, self.caster, rays, poses, self.criterion, self.min_incidence_cos
+            )
+            hits, _ = self.caster.cast(rays, T)
+            hits[~np.isfinite(scores)] = np.nan
         if not np.isfinite(scores).any():  # nothing hits the estimate: any ray is as good
-            return scores, self._random_hit(hits)
-        return scores, int(np.argmax(scores))  # first maximum: deterministic ties
+            hits = self._hits(rays, T)
+            return scores, hits, self._random_hit(hits)
+        return scores, hits, int(np.argmax(scores))  # first maximum: deterministic ties
+
+    def _drop_edge_hits(self, rays, T, hits: np.ndarray, scores: np.ndarray) -> None:
+        """Apply the ``hit_offset`` check in descending score order, in place, until one passes.
+
+        The choice is the same as checking every hit first (the best passing candidate, first
+        index among ties), but only ~``_EDGE_CHUNK`` candidates are cast 4 more times instead of
+        all of them; unexamined candidates keep their score and hit.
+        """
+        if self.hit_offset <= 0.0:
+            return
+        order = np.argsort(-scores, kind="stable")  # best first, ties by index; -inf last
+        order = order[np.isfinite(scores[order])]
+        for start in range(0, len(order), _EDGE_CHUNK):
+            chunk = order[start : start + _EDGE_CHUNK]
+            ok = robust_hits(self.caster, rays[chunk], T, self.hit_offset)
+            scores[chunk[~ok]] = -np.inf
+            hits[chunk[~ok]] = np.nan
+            if ok.any():
+                return
 
 
 class RandomAgent(TouchAgent):
@@ -303,5 +461,6 @@ class RandomAgent(TouchAgent):
     ) -> None:
         super().__init__(object_mesh, n_candidates, n_random_touches, rng, **kwargs)
 
-    def _choose(self, hits: np.ndarray) -> tuple[np.ndarray, int]:
-        return np.full(len(hits), -np.inf), self._random_hit(hits)
+    def _choose(self, rays: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        hits = self._hits(rays, T)
+        return np.full(len(hits), -np.inf), hits, self._random_hit(hits)

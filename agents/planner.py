@@ -9,6 +9,10 @@ z_1:t-1, ẑ) comes from :meth:`tiqf.TIQF.lookahead`, and the chosen action is
 with D one of :data:`tiqf.divergences.CRITERIA` (p = posterior, q = current belief). Rays that miss
 the estimated object get score −inf. ``np.argmax`` returns the first maximum, so ties go to the
 lowest candidate index (deterministic for a given candidate order).
+
+:func:`expected_scores` is an option (not the agents' default, see :mod:`agents.agent` for its
+measured effect): the same criterion averaged over poses drawn from the belief, where a pose that
+the ray misses contributes D = 0.
 """
 
 from __future__ import annotations
@@ -67,6 +71,34 @@ class RayCaster:
         points[index_ray] = loc @ R.T + t  # s = R o + t
         normals[index_ray] = self._face_normals[index_tri] @ R.T
         return points, normals
+
+    def cast_poses(self, rays: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Intersect the same world rays with the mesh at each of K poses, in one embree call.
+
+        Args:
+            rays: (C, 6) ``[origin (3) world m, unit direction (3)]``.
+            poses: (K, 4, 4) T_world_object.
+
+        Returns:
+            points: (K, C, 3) first hits in the *object* frame (m), NaN rows for misses.
+            cos_incidence: (K, C) −n·d of the hit faces (1 = head-on), NaN for misses.
+        """
+        rays = np.asarray(rays, dtype=np.float64)
+        R, t = poses[:, :3, :3], poses[:, :3, 3]  # (K, 3, 3), (K, 3)
+        K, C = len(poses), len(rays)
+        origin_obj = np.einsum("kcj,kji->kci", rays[None, :, :3] - t[:, None], R)  # Rᵀ(s − t)
+        direction_obj = np.einsum("cj,kji->kci", rays[:, 3:], R)  # Rᵀ d
+        points = np.full((K * C, 3), np.nan)
+        cos_inc = np.full(K * C, np.nan)
+        if K * C == 0:
+            return points.reshape(K, C, 3), cos_inc.reshape(K, C)
+        d = direction_obj.reshape(-1, 3)
+        loc, index_ray, index_tri = self._intersector.intersects_location(
+            origin_obj.reshape(-1, 3), d, multiple_hits=False
+        )
+        points[index_ray] = loc
+        cos_inc[index_ray] = -np.einsum("ij,ij->i", self._face_normals[index_tri], d[index_ray])
+        return points.reshape(K, C, 3), cos_inc.reshape(K, C)
 
 
 def perpendicular_frames(directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -168,3 +200,44 @@ def lookahead_scores(filt, points: np.ndarray, criterion: str) -> np.ndarray:
         means, covs = filt.lookahead(points[hit])
         scores[hit] = score_posteriors(means, covs, filt.mean, filt.cov, criterion)
     return scores
+
+
+def expected_scores(
+    filt,
+    caster: RayCaster,
+    rays: np.ndarray,
+    poses: np.ndarray,
+    criterion: str,
+    min_incidence_cos: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Information gain of candidate rays averaged over K poses drawn from the belief.
+
+    The paper scores the touch the ray would make on the object *at the estimate*. Here the
+    hypothetical measurement ẑ is predicted on each of K poses T_k (``filt.sample_poses``): its
+    surface point o_k = T_k⁻¹ ẑ_k has the known correspondence, and its posterior is
+    ``filt.lookahead`` of the same model point at the estimate, T̂ o_k. A ray that misses T_k (or
+    grazes it, cos(incidence) < ``min_incidence_cos``) yields no update, i.e. D = 0, so the score
+    is the Monte-Carlo expectation E_k[D(p(x | z, ẑ_k) ‖ p(x | z))] over the predictive
+    distribution of the outcome, hit or miss.
+
+    Args:
+        filt: a :class:`tiqf.TIQF` (``lookahead``, ``pose``, ``mean``, ``cov``; unchanged).
+        caster: ray caster of the object mesh.
+        rays: (C, 6) candidate rays (world). poses: (K, 4, 4) pose samples, e.g. pose 0 = T̂.
+        criterion: a key of :data:`tiqf.divergences.CRITERIA`.
+
+    Returns:
+        scores (C,): mean gain, −inf for rays that miss every pose; hit_rate (C,) share of the
+        poses hit.
+    """
+    o, cos_inc = caster.cast_poses(rays, poses)  # (K, C, 3) object frame, (K, C)
+    hit = cos_inc >= min_incidence_cos  # (K, C); NaN (miss) compares False
+    T = filt.pose
+    gains = np.zeros(hit.shape)
+    if hit.any():
+        p = o[hit] @ T[:3, :3].T + T[:3, 3]  # the same model points at the estimate, T̂ o_k
+        means, covs = filt.lookahead(p)
+        gains[hit] = np.maximum(score_posteriors(means, covs, filt.mean, filt.cov, criterion), 0.0)
+    hit_rate = hit.mean(axis=0)
+    scores = np.where(hit_rate > 0.0, gains.mean(axis=0), -np.inf)  # E_k[D], miss -> D = 0
+    return scores, hit_rate

@@ -116,10 +116,11 @@ def test_candidate_origins_stay_outside_the_true_object_for_env_priors(env, mesh
 def test_info_gain_shrinks_the_posterior_more_than_random_touches():
     """Paired episodes (same true pose, prior, noise and agent seed) with a prior close enough
     (10 mm, 5°) for the lookahead's premise, hypothetical touches at the estimate ≈ real ones, to
-    hold. Measured with these settings: every criterion's log|Σ| ended 2.3-2.4 below random's on
-    average, below it in 6/6 episodes; on 12 other episodes (env seeds 500-511) 1.6-1.8, 12/12.
-    (With the paper's ±50 mm / ±30° prior the estimate is far off during the first touches, the
-    hypothetical contacts are wrong and the margin vanishes: -0.3..+0.2 over 10 episodes.)"""
+    hold. Measured with these settings: every criterion's log|Σ| ended 1.9-2.2 below random's on
+    average, below it in 6/6 episodes (Fisher 5/6); on 12 other episodes (env seeds 500-511)
+    1.2-1.6, 11-12/12. (With the paper's ±50 mm / ±30° prior the estimate is far off during the
+    first touches and the hypothetical contacts are wrong: -0.4 (Fisher) to +0.7 over 10 episodes,
+    below random's in 6-7/10.)"""
     env = gymnasium.make("TactilePose-v0", prior_translation_range=0.01, prior_rotation_range_deg=5)
     mesh = env.unwrapped.object_mesh
     logdet = {}
@@ -137,6 +138,71 @@ def test_info_gain_shrinks_the_posterior_more_than_random_touches():
         assert (gain > 0).sum() >= 5, (name, gain)
 
 
+def test_free_space_penalty_spares_the_truth_and_flags_contradicting_poses(env, mesh):
+    agent = RandomAgent(mesh, n_candidates=100, rng=np.random.default_rng(2))
+    obs, info = env.reset(seed=7)
+    agent.reset(obs)
+    contacts = 0
+    for _ in range(12):
+        obs, _, _, _, info = env.step(agent.act())
+        agent.observe(obs)
+        contacts += int(obs["contact"])
+    T_gt = pose_to_matrix(info["object_pose"])
+    assert len(agent._contact_rays) == contacts and len(agent._miss_rays) == 12 - contacts
+    flip = T_gt.copy()
+    flip[:3, :3] = T_gt[:3, :3] @ np.diag([1.0, -1.0, -1.0])  # 180° about the object's x
+    shifted = T_gt.copy()
+    shifted[:3, 3] += [0.0, 0.0, 0.05]
+    penalty = agent.free_space_penalty(np.stack([T_gt, flip, shifted]))
+    assert penalty[0] == 0.0 and (penalty[1:] > 0).all(), penalty
+    # one violation weighs margin² / N (m²): a whole number of violations
+    violations = penalty * contacts / agent.free_space_margin**2
+    np.testing.assert_allclose(violations, np.round(violations), atol=1e-9)
+    # outside the prior's support (> prior_max_deg from the prior's rotation): + 1 m²
+    prior = pose_to_matrix(obs["prior_pose"])
+    turned = prior.copy()
+    turned[:3, :3] = prior[:3, :3] @ np.diag([1.0, -1.0, -1.0])
+    np.testing.assert_allclose(
+        agent.pose_penalty(np.stack([T_gt, turned]))
+        - agent.free_space_penalty(np.stack([T_gt, turned])),
+        [0.0, 1.0],
+    )
+
+
+def test_pose_sample_expectation_path_chooses_a_scored_hit(env, mesh):
+    agent = InfoGainAgent(mesh, "kl", n_candidates=100, rng=np.random.default_rng(0),
+                          pose_samples=6)  # fmt: skip
+    obs, _ = env.reset(seed=1)
+    agent.reset(obs)
+    scored = 0
+    for _ in range(10):
+        action = agent.act()
+        d = agent.last_decision
+        if np.isfinite(d["scores"]).any():
+            scored += 1
+            assert np.isfinite(d["scores"][d["chosen"]])
+            assert d["scores"][d["chosen"]] == d["scores"][np.isfinite(d["scores"])].max()
+        obs, *_ = env.step(action)
+        agent.observe(obs)
+    assert scored > 0
+
+
+def test_lazy_edge_check_chooses_what_checking_every_hit_would(env, mesh):
+    from agents.planner import hypothetical_contacts, lookahead_scores
+
+    agent = InfoGainAgent(mesh, "wasserstein", n_candidates=100, rng=np.random.default_rng(8))
+    _play(env, agent, seed=3, touches=8)
+    assert agent.registering
+    T = agent.estimate
+    for _ in range(5):
+        rays = agent.sampler.sample(T, 400, agent.rng)
+        scores, hits, index = agent._choose(rays, T)
+        full = hypothetical_contacts(agent.caster, rays, T, agent.min_incidence_cos, 0.01)
+        expected = lookahead_scores(agent.filter, full, agent.criterion)
+        assert index == int(np.argmax(expected))
+        np.testing.assert_allclose(scores[index], expected[index], rtol=1e-12)
+
+
 def test_factory_and_bad_arguments(mesh):
     assert set(CRITERIA) <= set(TIQF_CRITERIA)
     assert isinstance(make_agent("random", mesh, np.random.default_rng(0)), RandomAgent)
@@ -152,5 +218,8 @@ def test_factory_and_bad_arguments(mesh):
         RandomAgent(mesh, rng=np.random.RandomState(0))
     with pytest.raises(ValueError, match="reset"):
         RandomAgent(mesh, rng=np.random.default_rng(0)).act()
+    for bad in ("pose_samples", "pose_inflation", "free_space_margin", "prior_max_deg"):
+        with pytest.raises(ValueError, match=bad):
+            RandomAgent(mesh, **{bad: 0})
     with pytest.raises(ValueError, match="prior_pose"):
         RandomAgent(mesh, rng=np.random.default_rng(0)).reset({})

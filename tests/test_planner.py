@@ -9,6 +9,7 @@ from agents import CRITERIA
 from agents.planner import (
     RayCaster,
     align_signs,
+    expected_scores,
     hypothetical_contacts,
     lookahead_scores,
     score_posteriors,
@@ -158,3 +159,39 @@ def test_score_posteriors_treats_q_and_minus_q_alike(line_filter):
 def test_unknown_criterion_names_the_choices(line_filter):
     with pytest.raises(ValueError, match="'entropy'"):
         score_posteriors(np.zeros((1, 4)), np.eye(4)[None], np.zeros(4), np.eye(4), "entropy")
+
+
+def test_cast_poses_matches_one_cast_per_pose():
+    box = trimesh.creation.box(extents=[0.2, 0.1, 0.06])
+    caster = RayCaster(box)
+    rng = np.random.default_rng(4)
+    poses = np.stack([_pose(rng.normal(0, 0.3, 3), rng.uniform(-0.02, 0.02, 3)) for _ in range(5)])
+    rays = np.concatenate([rng.uniform(-0.05, 0.05, (40, 2)), np.full((40, 1), 0.3)], axis=1)
+    rays = np.concatenate([rays, np.tile([0.0, 0.0, -1.0], (40, 1))], axis=1)
+    rays[:5, 0] += 0.3  # a few that miss every pose
+    o, cos_inc = caster.cast_poses(rays, poses)
+    assert o.shape == (5, 40, 3) and cos_inc.shape == (5, 40)
+    for k, T in enumerate(poses):
+        world, normals = caster.cast(rays, T)
+        np.testing.assert_array_equal(np.isnan(o[k, :, 0]), np.isnan(world[:, 0]))
+        hit = np.isfinite(world[:, 0])
+        np.testing.assert_allclose(o[k, hit] @ T[:3, :3].T + T[:3, 3], world[hit], atol=1e-9)
+        np.testing.assert_allclose(cos_inc[k, hit], -normals[hit] @ [0.0, 0.0, -1.0], atol=1e-12)
+    assert np.isnan(o[:, :5]).all()
+
+
+@pytest.mark.parametrize("criterion", CRITERIA)
+def test_expected_scores_average_the_gain_over_poses_a_miss_counts_zero(line_filter, criterion):
+    caster = RayCaster(BOX)
+    T = line_filter.pose
+    point, _ = caster.cast(LINE_RAYS, T)
+    plain = lookahead_scores(line_filter, point, criterion)
+    same, rate = expected_scores(line_filter, caster, LINE_RAYS, np.stack([T, T, T]), criterion)
+    np.testing.assert_allclose(same[np.isfinite(plain)], np.maximum(plain[np.isfinite(plain)], 0))
+    assert same[1] == -np.inf and rate[1] == 0.0 and rate[3] == 1.0
+    # a second pose 0.5 m away: nothing hits it, so every score halves
+    far = T.copy()
+    far[:3, 3] += [0.5, 0.0, 0.0]
+    half, rate = expected_scores(line_filter, caster, LINE_RAYS, np.stack([T, far]), criterion)
+    np.testing.assert_allclose(half[np.isfinite(plain)], 0.5 * same[np.isfinite(plain)])
+    np.testing.assert_array_equal(rate, np.where(np.isfinite(plain), 0.5, 0.0))

@@ -40,6 +40,12 @@ Choices made here, and why (DESIGN.md §3 pitfalls):
   median rotation error 0.28° (p90 0.5°) either way. Closest points on the local tangent plane
   instead of the nearest sample were tried: more accurate noise-free (0.05°) but ~50 instead of ~30
   iterations and no better at 5 mm, so not kept.
+* **Penalty.** An optional ``penalty(poses (K, 4, 4)) -> (K,) m²`` adds evidence the residual
+  lacks (the agents use it for what the probe rays showed, see :mod:`agents.agent`): hypotheses
+  are compared (pruning, final choice) by residual + penalty, and restarts also run whenever the
+  estimate's penalty is > 0. Without it the filter behaves exactly as above.
+* **Pose samples.** :meth:`TIQF.sample_poses` draws poses from the belief for planners that want
+  an expectation over pose uncertainty.
 
 Limitation: like any ICP covariance (Censi 2007) Σ̄ ignores the correspondence error of sliding
 nearest neighbours and is overconfident: E[δᵀΣ⁻¹δ] is ~12 instead of 3 at 5 mm noise (~50 at 1 mm).
@@ -48,6 +54,7 @@ Every divergence between a lookahead posterior and the current belief is unchang
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -137,6 +144,8 @@ class TIQF:
         prune_after: iterations all restart hypotheses run before only the best continues.
         restart_min_points: fewest points for restarts (sparser fits are ambiguous anyway).
         restart_trigger: restart when the RMS residual exceeds this times the expected one.
+        penalty: optional callable, poses (K, 4, 4) -> (K,) m² added to the mean squared
+            residual when hypotheses are compared (module docstring); None: residual only.
     """
 
     def __init__(
@@ -154,6 +163,7 @@ class TIQF:
         prune_after: int = 5,
         restart_min_points: int = 6,
         restart_trigger: float = 1.0,
+        penalty: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
         model = np.asarray(model_points, dtype=np.float64)
         if model.ndim != 2 or model.shape[1] != 3 or len(model) < 3:
@@ -191,6 +201,9 @@ class TIQF:
         self.max_iterations, self.tolerance = int(max_iterations), float(tolerance)
         self.prune_after, self.restart_min_points = int(prune_after), int(restart_min_points)
         self.restart_trigger = float(restart_trigger)
+        if penalty is not None and not callable(penalty):
+            raise ValueError(f"penalty must be callable or None, got {penalty!r}")
+        self.penalty = penalty
         self._restarts = _restart_rotations(restart_deg, int(restarts))  # (restarts, 4)
         self.reset(init_pose)
 
@@ -251,10 +264,11 @@ class TIQF:
         a = S - s_bar  # centroid-referenced world pairs (fixed over iterations)
         best, self.iterations = self._icp(S, s_bar, a, self._belief)
         if len(self._restarts) and len(S) >= self.restart_min_points:
-            if best.cost[0] > (self.restart_trigger * self.expected_residual) ** 2:
+            score = self._score(best)[0]
+            if score > (self.restart_trigger * self.expected_residual) ** 2 or score > best.cost[0]:
                 alt, more = self._icp(S, s_bar, a, self._restart_states(s_bar, best))
                 self.iterations += more
-                best = alt if alt.cost[0] < best.cost[0] else best
+                best = alt if self._score(alt)[0] < score else best
         self._belief = best
         return self.pose
 
@@ -284,6 +298,41 @@ class TIQF:
         info = b.info_t + np.swapaxes(Hx, 1, 2) @ W @ Hx  # Σ'⁻¹ = Σ̄⁻¹ + Hᵀ Σh⁻¹ H
         return means, embed_covariance(means, sym3_inv(info), np.repeat(b.radial, C))
 
+    def sample_poses(self, n: int, rng: np.random.Generator, inflation: float = 1.0) -> np.ndarray:
+        """Poses (n, 4, 4) T_world_object drawn around the belief; the first is the estimate.
+
+        Rotations x̄ ⊗ [1, δ]/‖·‖ with δ ~ N(0, inflation · cov_t) in the tangent space (δ is half
+        the body-frame rotation vector), each turned about the data centroid, t_k = s̄ - R_k ō
+        (eq. 14), so the measured points stay where they are on average. Before any update the
+        draws are around the prior with Σ0 (so with the default σ0 every rotation is as likely).
+
+        Args:
+            n: number of poses (>= 1); pose 0 is :attr:`pose` itself.
+            rng: the caller's generator (the only source of randomness).
+            inflation: variance factor (> 0) on the tangent covariance; the ICP-style Σ̄ is
+                overconfident (module docstring: E[δᵀΣ⁻¹δ] ~12 instead of 3 at 5 mm).
+        """
+        if not isinstance(n, int | np.integer) or n < 1:
+            raise ValueError(f"n must be a positive integer number of poses, got {n!r}")
+        if not (np.isfinite(inflation) and inflation > 0.0):
+            raise ValueError(f"inflation must be a finite variance factor > 0, got {inflation!r}")
+        b = self._belief
+        L = np.linalg.cholesky(inflation * b.cov_t[0])  # (3, 3), δ = L ε
+        delta = rng.standard_normal((n - 1, 3)) @ L.T  # (n-1, 3) tangent draws
+        y = np.concatenate([np.ones((n - 1, 1)), delta], axis=1)
+        y /= np.linalg.norm(y, axis=1, keepdims=True)  # [1, δ]/‖·‖
+        x = np.concatenate([b.x, _multiply(np.repeat(b.x, n - 1, 0), y)])  # (n, 4) x̄ ⊗ y
+        R = _rotation_matrices(x)  # (n, 3, 3)
+        if len(self._points):
+            s_bar = self._points.mean(axis=0)
+            t = s_bar - R @ b.o_bar[0]  # t_k = s̄ - R_k ō (eq. 14)
+        else:
+            t = np.repeat(b.t, n, axis=0)
+        T = np.repeat(np.eye(4)[None], n, axis=0)
+        T[:, :3, :3], T[:, :3, 3] = R, t
+        T[0] = self.pose  # bit for bit the estimate
+        return T
+
     # ------------------------------------------------------------------ registration
     def _restart_states(self, s_bar: np.ndarray, best: _State) -> _State:
         """The estimate and the prior, each with its restart rotations about the data centroid."""
@@ -306,7 +355,7 @@ class TIQF:
 
         Each iteration: nearest model points under the estimate, one stacked TIQF update from Σ0
         (:meth:`_kalman`), t = s̄ - R ō (eq. 14). With K > 1 all run ``prune_after`` iterations,
-        then only the lowest-residual one continues to convergence.
+        then only the lowest-scoring one (residual + penalty) continues to convergence.
         """
         N = len(S)
         x, t, cov_t, info_t, radial, o_bar, cost = state
@@ -318,7 +367,8 @@ class TIQF:
             cost = np.mean(dist.reshape(len(x), N) ** 2, axis=1)  # mean squared residual (m²)
             idx = idx.reshape(len(x), N)
             if len(x) > 1 and iteration > self.prune_after:
-                keep = [int(np.argmin(cost))]
+                now = _State(x, t, cov_t, info_t, radial, o_bar, cost)
+                keep = [int(np.argmin(self._score(now)))]  # residual + penalty
                 x, R, cov_t, radial, query, cost, idx = (
                     v[keep] for v in (x, R, cov_t, radial, query, cost, idx)
                 )
@@ -334,7 +384,17 @@ class TIQF:
             R = _rotation_matrices(x)
             t = s_bar - (R @ o_bar[:, :, None])[..., 0]  # t = s̄ - R ō (eq. 14)
         final = _State(x, t, cov_t, info_t, radial, o_bar, cost)
-        return (final.take([int(np.argmin(cost))]) if len(x) > 1 else final), iteration
+        if len(x) > 1:
+            final = final.take([int(np.argmin(self._score(final)))])
+        return final, iteration
+
+    def _score(self, state: _State) -> np.ndarray:
+        """(K,) hypothesis score, m²: mean squared residual plus :attr:`penalty` of the poses."""
+        if self.penalty is None:
+            return state.cost
+        T = np.repeat(np.eye(4)[None], len(state.x), axis=0)
+        T[:, :3, :3], T[:, :3, 3] = _rotation_matrices(state.x), state.t
+        return state.cost + np.asarray(self.penalty(T), dtype=np.float64)
 
     def _kalman(self, a, b, x, cov_t, radial) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One stacked TIQF update of K hypotheses from Σ0, centred at x̄ = x (K, 4).
