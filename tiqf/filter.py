@@ -61,14 +61,18 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from tiqf import quaternion
-from tiqf.measurement import embed_covariance, pseudo_measurement, skew, sym3_inv, tangent_noise
+from tiqf.measurement import (
+    L_TENSOR,
+    embed_covariance,
+    fast_multiply,
+    fast_rotation_matrices,
+    inv3,
+    pseudo_measurement,
+    skew,
+    sym3_inv,
+    tangent_noise,
+)
 
-# Constant tensors that turn the hot-path quaternion algebra into one matmul each.
-_L_TENSOR = quaternion.left_matrix(np.eye(4))  # (4, 4, 4): L(x) = Σ_a x_a L(e_a)
-_MUL = _L_TENSOR.transpose(0, 2, 1).reshape(16, 4)  # x ⊗ y = (x yᵀ).ravel() @ _MUL
-_ROT = np.einsum(  # (16, 9): R(x) = (x xᵀ).ravel() @ _ROT, from x ⊗ ṽ ⊗ x* = L(x) R(x)ᵀ ṽ
-    "aij,bkj->abik", _L_TENSOR, quaternion.right_matrix(np.eye(4))
-)[:, :, 1:, 1:].reshape(16, 9)
 _E0 = np.array([[1.0], [0.0], [0.0], [0.0]])  # identity quaternion (column)
 # Rows 1-3 of the body-frame H (eq. 7): [s_ji - o_ji | [s_ji + o_ji]×] = [s_ji, o_ji] @ _JAC
 _JAC = pseudo_measurement(np.eye(6)[:, :3], np.eye(6)[:, 3:])[:, 1:, :].reshape(6, 12)
@@ -82,22 +86,6 @@ def rho_from_noise(noise_std: float) -> float:
     if not (np.isfinite(noise_std) and noise_std >= 0.0):
         raise ValueError(f"noise_std must be a finite standard deviation >= 0 m, got {noise_std!r}")
     return 8.0 * float(noise_std) ** 2  # ρ/4 = 2σ²
-
-
-def _rotation_matrices(x: np.ndarray) -> np.ndarray:
-    """Rotation matrices (K, 3, 3) of unit quaternions (K, 4) (internal hot path, no checks)."""
-    return ((x[:, :, None] * x[:, None, :]).reshape(-1, 16) @ _ROT).reshape(-1, 3, 3)
-
-
-def _multiply(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Hamilton products x ⊗ y of (K, 4) quaternions (internal hot path, no checks)."""
-    return (x[:, :, None] * y[:, None, :]).reshape(-1, 16) @ _MUL
-
-
-def _inv3(A: np.ndarray) -> np.ndarray:
-    """Inverse of a few symmetric PD 3x3 matrices (K, 3, 3) by LAPACK, exactly symmetrized."""
-    inv = np.linalg.inv(A)
-    return 0.5 * (inv + np.swapaxes(inv, -1, -2))
 
 
 def _restart_rotations(angle_deg: float, count: int) -> np.ndarray:
@@ -225,7 +213,7 @@ class TIQF:
     def pose(self) -> np.ndarray:
         """(4, 4) current estimate T_world_object."""
         T = np.eye(4)
-        T[:3, :3] = _rotation_matrices(self._belief.x)[0]
+        T[:3, :3] = fast_rotation_matrices(self._belief.x)[0]
         T[:3, 3] = self._belief.t[0]
         return T
 
@@ -292,9 +280,9 @@ class TIQF:
         means = np.repeat(b.x, C, axis=0)
         if N == 0:  # a single point forms no pair: the belief is unchanged
             return means, np.repeat(self.cov[None], C, axis=0)
-        o = (P - b.t) @ _rotation_matrices(b.x)[0]  # o = R̂ᵀ(p - t̂), (C, 3)
+        o = (P - b.t) @ fast_rotation_matrices(b.x)[0]  # o = R̂ᵀ(p - t̂), (C, 3)
         Hx = skew(2.0 * np.sqrt(N / (N + 1.0)) * (o - b.o_bar))  # tangent block of H, (C, 3, 3)
-        W = _inv3(tangent_noise(self.pair_var, b.cov_t, b.radial))  # (Bᵀ Σh B)⁻¹ (eq. 12)
+        W = inv3(tangent_noise(self.pair_var, b.cov_t, b.radial))  # (Bᵀ Σh B)⁻¹ (eq. 12)
         info = b.info_t + np.swapaxes(Hx, 1, 2) @ W @ Hx  # Σ'⁻¹ = Σ̄⁻¹ + Hᵀ Σh⁻¹ H
         return means, embed_covariance(means, sym3_inv(info), np.repeat(b.radial, C))
 
@@ -321,8 +309,8 @@ class TIQF:
         delta = rng.standard_normal((n - 1, 3)) @ L.T  # (n-1, 3) tangent draws
         y = np.concatenate([np.ones((n - 1, 1)), delta], axis=1)
         y /= np.linalg.norm(y, axis=1, keepdims=True)  # [1, δ]/‖·‖
-        x = np.concatenate([b.x, _multiply(np.repeat(b.x, n - 1, 0), y)])  # (n, 4) x̄ ⊗ y
-        R = _rotation_matrices(x)  # (n, 3, 3)
+        x = np.concatenate([b.x, fast_multiply(np.repeat(b.x, n - 1, 0), y)])  # (n, 4) x̄ ⊗ y
+        R = fast_rotation_matrices(x)  # (n, 3, 3)
         if len(self._points):
             s_bar = self._points.mean(axis=0)
             t = s_bar - R @ b.o_bar[0]  # t_k = s̄ - R_k ō (eq. 14)
@@ -338,11 +326,13 @@ class TIQF:
         """The estimate and the prior, each with its restart rotations about the data centroid."""
         xs, ts = [], []
         for base in (best, self._prior):
-            c_obj = _rotation_matrices(base.x)[0].T @ (s_bar - base.t[0])  # centroid, object frame
-            xk = np.concatenate([base.x, _multiply(np.repeat(base.x, len(self._restarts), 0),
+            c_obj = fast_rotation_matrices(base.x)[0].T @ (
+                s_bar - base.t[0]
+            )  # centroid, object frame
+            xk = np.concatenate([base.x, fast_multiply(np.repeat(base.x, len(self._restarts), 0),
                                                    self._restarts)])  # fmt: skip
             xs.append(xk)  # R_k = R P_k (body-frame perturbation) ...
-            ts.append(s_bar - _rotation_matrices(xk) @ c_obj)  # ... with R_k c_obj + t_k = s̄
+            ts.append(s_bar - fast_rotation_matrices(xk) @ c_obj)  # ... with R_k c_obj + t_k = s̄
         K = sum(len(x) for x in xs)
         cur = self._belief
         return _State(
@@ -359,7 +349,7 @@ class TIQF:
         """
         N = len(S)
         x, t, cov_t, info_t, radial, o_bar, cost = state
-        R = _rotation_matrices(x)
+        R = fast_rotation_matrices(x)
         query_prev, radial_prev = None, radial
         for iteration in range(1, self.max_iterations + 1):
             query = (S - t[:, None]) @ R  # (K, N, 3) object frame: Rᵀ(s - t)
@@ -381,7 +371,7 @@ class TIQF:
             query_prev, radial_prev = query, radial
             x, info_t, cov_t = self._kalman(a @ R, matched - o_bar[:, None], x, cov_t, radial)
             radial = np.trace(cov_t, axis1=1, axis2=2) / 3.0  # nominal radial variance
-            R = _rotation_matrices(x)
+            R = fast_rotation_matrices(x)
             t = s_bar - (R @ o_bar[:, :, None])[..., 0]  # t = s̄ - R ō (eq. 14)
         final = _State(x, t, cov_t, info_t, radial, o_bar, cost)
         if len(x) > 1:
@@ -393,7 +383,7 @@ class TIQF:
         if self.penalty is None:
             return state.cost
         T = np.repeat(np.eye(4)[None], len(state.x), axis=0)
-        T[:, :3, :3], T[:, :3, 3] = _rotation_matrices(state.x), state.t
+        T[:, :3, :3], T[:, :3, 3] = fast_rotation_matrices(state.x), state.t
         return state.cost + np.asarray(self.penalty(T), dtype=np.float64)
 
     def _kalman(self, a, b, x, cov_t, radial) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -410,16 +400,16 @@ class TIQF:
         """
         K, N = b.shape[:2]
         J = (np.concatenate([a, b], axis=-1) @ _JAC).reshape(K, N, 3, 4)  # H rows 1-3 (eq. 7)
-        W = _inv3(tangent_noise(self.pair_var, cov_t, radial))  # (Bᵀ Σh B)⁻¹ (eq. 12)
+        W = inv3(tangent_noise(self.pair_var, cov_t, radial))  # (Bᵀ Σh B)⁻¹ (eq. 12)
         WJ = (W[:, None] @ J).reshape(K, 3 * N, 4)
         info = np.swapaxes(J.reshape(K, 3 * N, 4), 1, 2) @ WJ  # Σ Hᵀ Σh⁻¹ H, row along x̄ dropped
         info += np.eye(4) / self.sigma0  # Σ⁻¹ = Σ0⁻¹ + Σ Hᵀ Σh⁻¹ H (eq. 10-11, information form)
         y = np.linalg.solve(info, np.broadcast_to(_E0 / self.sigma0, (K, 4, 1)))[..., 0]  # eq. 9
         y /= np.linalg.norm(y, axis=-1, keepdims=True)  # x / ‖x‖ (eq. 13); y·e0 > 0 always
-        B = (y @ _L_TENSOR.reshape(4, 16)).reshape(K, 4, 4)[:, :, 1:]  # tangent basis at y
+        B = (y @ L_TENSOR.reshape(4, 16)).reshape(K, 4, 4)[:, :, 1:]  # tangent basis at y
         info_t = np.swapaxes(B, 1, 2) @ info @ B  # information on the tangent space
         info_t = 0.5 * (info_t + np.swapaxes(info_t, 1, 2))
-        return _multiply(x, y), info_t, _inv3(info_t)  # x̄ ⊗ y; tangent block of Σ̄
+        return fast_multiply(x, y), info_t, inv3(info_t)  # x̄ ⊗ y; tangent block of Σ̄
 
 
 def _check_points(points, name: str) -> np.ndarray:
