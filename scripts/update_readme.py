@@ -2,7 +2,8 @@
 
     python scripts/update_readme.py runs/demo          # = make readme, after make demo
 
-Copies ``DIR/plots/*.png`` to ``docs/demo/`` and replaces the text between the README markers
+Copies ``DIR/plots/*.png`` and one frame of the first episode video (if any) to ``docs/demo/``
+and replaces the text between the README markers
 ``<!-- demo-results:begin -->`` and ``<!-- demo-results:end -->`` with ``DIR/summary.md`` (its
 headings moved down two levels) and links to the plots.
 """
@@ -20,8 +21,18 @@ BEGIN, END = "<!-- demo-results:begin -->", "<!-- demo-results:end -->"
 PLOTS = ("errors_vs_touches.png", "adi_boxplots.png")
 
 
-def results_block(run_dir: Path, docs_rel: str) -> str:
-    """Markdown for the README: provenance line, plots, then the summary with demoted headings."""
+def video_still(video: Path, out: Path, at: float = 0.6) -> Path:
+    """Save the frame at fraction ``at`` of ``video`` (mp4) as a PNG ``out``."""
+    import imageio.v2 as imageio
+
+    with imageio.get_reader(video, format="FFMPEG") as reader:
+        frames = [frame for frame in reader]
+    imageio.imwrite(out, frames[int(at * (len(frames) - 1))])
+    return out
+
+
+def results_block(run_dir: Path, docs_rel: str, still: str | None = None) -> str:
+    """Markdown for the README: provenance line, plots, ``still`` (a markdown line), the summary."""
     config = json.loads((run_dir / "config.json").read_text())
     summary = (run_dir / "summary.md").read_text().strip()
     summary = re.sub(r"^(#+) ", lambda m: "#" * (len(m.group(1)) + 2) + " ", summary, flags=re.M)
@@ -33,6 +44,7 @@ def results_block(run_dir: Path, docs_rel: str) -> str:
         f"{machine.get('cpu_count', '?')} CPUs, {config.get('wall_s', '?')} s wall).",
         "",
         *(f"![{name}]({docs_rel}/{name})" for name in PLOTS),
+        *(["", still] if still else []),
         "",
         summary,
     ]
@@ -61,7 +73,15 @@ def main(argv: list[str] | None = None) -> None:
     for name in PLOTS:
         shutil.copyfile(args.run_dir / "plots" / name, docs / name)
     shutil.copyfile(args.run_dir / "summary.md", docs / "summary.md")
-    block = results_block(args.run_dir, "docs/demo")
+    videos = sorted((args.run_dir / "videos").glob("*.mp4"))
+    still = None
+    if videos:
+        frame = video_still(videos[0], docs / "episode_frame.png").name
+        still = (
+            f"![episode frame](docs/demo/{frame}) *A frame of `videos/{videos[0].name}`: "
+            "truth red, prior blue, estimate green, the probe's ray blue, contacts black.*"
+        )
+    block = results_block(args.run_dir, "docs/demo", still)
     args.readme.write_text(replace_block(args.readme.read_text(), block))
 
 
