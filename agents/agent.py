@@ -37,42 +37,15 @@ would pick a similar ray.
   four directions hits too (:func:`agents.planner.hypothetical_contacts`).
 * ``random_after_miss`` = True: after a touch that missed, the next one is a random hit.
 
-The InfoGainAgent checks ``hit_offset`` lazily, in score order (same choices: 0 of 4200 result
-rows changed); decision with 1000 candidates after 30 touches (``scripts/_bench_agents.py``):
-median 2.0-3.6 ms per criterion on a shared 2-core machine, was 3.0-6.3 ms.
+The InfoGainAgent checks ``hit_offset`` lazily (:func:`agents.planner.drop_edge_hits`). Not the
+default: ``pose_samples`` = K > 1 averages the gain over poses drawn from the belief
+(:func:`agents.planner.expected_scores`; measured effect in :mod:`agents.planner`).
 
-Why the info-gain agents did worse than random touches, and the fix (issue 4). On the paper's
-experiment (bunny, ±50 mm / ±30° prior, 5 mm noise) the KL agent's estimate at touch 15 sat in a
-wrong registration basin in 11 of 12 episodes: re-registering the same contacts from the true pose
-gave a lower residual and ADI 3.7 mm instead of 11.8 mm (random touches: 8 of 12). With ~12 points
-and 5 mm noise the residual alone barely separates the basins (restarting on every update: KL
-11.4 mm), but the wrong estimates contradict the probe: their surface crosses earlier contact
-rays before the measured point, or lies under rays that touched nothing; the true pose never
-does. Info-gain suffers more because its silhouette rays, aimed at a wrong estimate, miss (15.0
-contacts in 20 touches vs 17.7) and feed the wrong basin. The fix is in the estimator (it helps
-random touches too); the planner stays the paper's one-step lookahead:
-
-* ``free_space_margin`` = 0.015 m (3σ): :meth:`TouchAgent.free_space_penalty` counts, for a pose,
-  the contact rays whose first hit lies > 15 mm before the measured point and the missed rays that
-  hit, each like one outlier residual of 15 mm; TIQF adds it to the residual when it picks among
-  restart hypotheses (``penalty`` of :class:`tiqf.TIQF`) and restarts whenever it is > 0.
-* ``prior_max_deg`` = 60°: a rotation farther from the prior's is outside the prior's support
-  (the env's ±30° per Euler axis is at most 52° away) and costs 1 m².
-* :data:`DEFAULT_TIQF_KWARGS` (restart rings at 15°, 30°, 45°; 15 iterations before pruning, so
-  the right hypothesis converges before it is compared) and ``n_model_points`` 20 000 (was 3000).
-
-Measured with :func:`agents.batch.run_batch` (30 paired runs x 20 touches, 500 candidates), median
-ADI at touch 15 and success (ADI < 1 cm), before -> after: KL 11.8 mm 23 % -> 5.3 mm 90 %, Rényi
-11.8 23 % -> 5.3 87 %, Fisher 12.2 23 % -> 5.7 87 %, Bhattacharyya 11.8 23 % -> 5.3 90 %,
-Wasserstein 11.9 37 % -> 5.4 83 %, EIG 11.6 27 % -> 5.6 87 %, random 10.3 47 % -> 6.5 93 %. Median
-rotation error at 15: KL 33.6° -> 8.7°, random 33.8° -> 12.5°; contacts per 20 touches: KL 15.0 ->
-17.3, random 17.7 -> 18.2. The mean rotation error still peaks at touches 5-10 (5-8 contacts).
-
-Not the default: ``pose_samples`` = K > 1 averages each ray's gain over the estimate and K - 1
-poses drawn from the belief (:func:`agents.planner.expected_scores`, a miss counts D = 0), the
-expectation over the outcome. It favours long shots (high gain, 30-70 % predicted hits) on an
-overconfident belief: KL, K = 8, 4x inflated covariance, same 30 runs: 15.0 contacts, 6.1 mm, 70 %
-(16x: 15.5, 6.7 mm, 67 %).
+Registration consistency (issue 4; not in the paper): TIQF also weighs what the probe rays showed
+and the prior's support, through :meth:`TouchAgent.pose_penalty`, the sum of
+:func:`agents.consistency.free_space_penalty` (``free_space_margin``) and
+:func:`agents.consistency.prior_support_penalty` (``prior_max_deg``); :mod:`agents.consistency`
+gives the diagnosis, the settings and the measured before/after numbers.
 """
 
 from __future__ import annotations
@@ -83,22 +56,22 @@ import numpy as np
 import trimesh
 
 from agents.candidates import DEFAULT_MARGIN, WORKSPACE_HALF, BoxRaySampler
+from agents.consistency import free_space_penalty, prior_support_penalty
 from agents.planner import (
     RayCaster,
+    drop_edge_hits,
     expected_scores,
     hypothetical_contacts,
     lookahead_scores,
-    robust_hits,
+    sample_poses,
 )
 from tiqf import TIQF
 from tiqf.divergences import CRITERIA
 from tiqf.quaternion import pose_to_matrix
 
-_EDGE_CHUNK = 32  # candidates per round of the lazy hit_offset check
-
 DEFAULT_TIQF_KWARGS = {"restarts": 18, "restart_deg": 45.0, "prune_after": 15}
-"""TIQF settings of the agents beyond TIQF's defaults: restart rings at 15°, 30°, 45° (see module
-docstring); ``tiqf_kwargs`` overrides them."""
+"""TIQF settings of the agents beyond TIQF's defaults: restart rings at 15°, 30°, 45°; 15 iterations
+before pruning (see :mod:`agents.consistency`); ``tiqf_kwargs`` overrides them."""
 
 
 def _check_rng(rng) -> np.random.Generator:
@@ -309,44 +282,21 @@ class TouchAgent:
         self.last_update_ms = 1e3 * (time.perf_counter() - start)
 
     def pose_penalty(self, poses: np.ndarray) -> np.ndarray:
-        """Penalty (K,) m² that TIQF adds to the residual of registration hypotheses (K, 4, 4).
-
-        The sum of :meth:`free_space_penalty` (if ``free_space_margin``) and, if
-        ``prior_max_deg``, 1 m² (far above any residual) for a rotation more than
-        ``prior_max_deg`` from the prior's: outside the prior's support.
-        """
+        """TIQF's ``penalty`` (K,) m² of hypotheses (K, 4, 4): :meth:`free_space_penalty` (if
+        ``free_space_margin``) + :func:`agents.consistency.prior_support_penalty` (if
+        ``prior_max_deg``; 1 m² beyond ``prior_max_deg`` from the prior's rotation)."""
         penalty = np.zeros(len(poses))
         if self.free_space_margin is not None:
             penalty += self.free_space_penalty(poses)
         if self.prior_max_deg is not None and self._prior is not None:
-            R_rel = np.einsum("ji,kjl->kil", self._prior[:3, :3], poses[:, :3, :3])  # R0ᵀ R_k
-            cos = 0.5 * (np.trace(R_rel, axis1=1, axis2=2) - 1.0)
-            penalty += np.arccos(np.clip(cos, -1.0, 1.0)) > np.deg2rad(self.prior_max_deg)
+            penalty += prior_support_penalty(self._prior, poses, self.prior_max_deg)
         return penalty
 
     def free_space_penalty(self, poses: np.ndarray) -> np.ndarray:
-        """Penalty (K,) m² of poses (K, 4, 4) that contradict what the probe rays showed.
-
-        A touch is the first contact along its ray, and a ray that touched nothing passed the
-        object. At a pose T_k a violation is a contact ray whose first hit lies more than
-        ``free_space_margin`` before the measured point (the probe would have stopped earlier),
-        or a missed ray that hits the object. Each violation counts like one outlier residual of
-        ``free_space_margin`` in the mean squared residual: penalty = margin² · violations / N.
-        """
-        K, N = len(poses), len(self._points)
-        count = np.zeros(K)
-        known = np.isfinite(self._contact_rays).all(axis=1)
-        if N and known.any():
-            rays = self._contact_rays[known]
-            o, _ = self.caster.cast_poses(rays, poses)  # (K, n, 3) object frame
-            hit_w = np.einsum("kij,knj->kni", poses[:, :3, :3], o) + poses[:, None, :3, 3]
-            depth_hit = np.einsum("kni,ni->kn", hit_w - rays[:, :3], rays[:, 3:])  # m along ray
-            depth_meas = np.einsum("ni,ni->n", self._points[known] - rays[:, :3], rays[:, 3:])
-            count += np.sum(depth_hit < depth_meas - self.free_space_margin, axis=1)  # NaN: False
-        if len(self._miss_rays):
-            o, _ = self.caster.cast_poses(self._miss_rays, poses)
-            count += np.isfinite(o[..., 0]).sum(axis=1)
-        return self.free_space_margin**2 * count / max(N, 1)
+        """:func:`agents.consistency.free_space_penalty` (K,) m² of poses (K, 4, 4) against this
+        episode's contacts and missed rays, tolerance ``free_space_margin`` (m)."""
+        args = (self._points, self._contact_rays, self._miss_rays, self.free_space_margin)
+        return free_space_penalty(self.caster, poses, *args)
 
     # ------------------------------------------------------------------ state
     @property
@@ -410,9 +360,9 @@ class InfoGainAgent(TouchAgent):
         if self.pose_samples == 1:  # the paper's point prediction at the estimate
             hits = hypothetical_contacts(self.caster, rays, T, self.min_incidence_cos)
             scores = lookahead_scores(self.filter, hits, self.criterion)
-            self._drop_edge_hits(rays, T, hits, scores)
+            drop_edge_hits(self.caster, rays, T, hits, scores, self.hit_offset)
         else:  # expectation over poses drawn from the belief (module docstring)
-            poses = self.filter.sample_poses(self.pose_samples, self.rng, self.pose_inflation)
+            poses = sample_poses(self.filter, self.pose_samples, self.rng, self.pose_inflation)
             scores, _ = expected_scores(
                 self.filter, self.caster, rays, poses, self.criterion, self.min_incidence_cos
             )
@@ -422,25 +372,6 @@ class InfoGainAgent(TouchAgent):
             hits = self._hits(rays, T)
             return scores, hits, self._random_hit(hits)
         return scores, hits, int(np.argmax(scores))  # first maximum: deterministic ties
-
-    def _drop_edge_hits(self, rays, T, hits: np.ndarray, scores: np.ndarray) -> None:
-        """Apply the ``hit_offset`` check in descending score order, in place, until one passes.
-
-        The choice is the same as checking every hit first (the best passing candidate, first
-        index among ties), but only ~``_EDGE_CHUNK`` candidates are cast 4 more times instead of
-        all of them; unexamined candidates keep their score and hit.
-        """
-        if self.hit_offset <= 0.0:
-            return
-        order = np.argsort(-scores, kind="stable")  # best first, ties by index; -inf last
-        order = order[np.isfinite(scores[order])]
-        for start in range(0, len(order), _EDGE_CHUNK):
-            chunk = order[start : start + _EDGE_CHUNK]
-            ok = robust_hits(self.caster, rays[chunk], T, self.hit_offset)
-            scores[chunk[~ok]] = -np.inf
-            hits[chunk[~ok]] = np.nan
-            if ok.any():
-                return
 
 
 class RandomAgent(TouchAgent):

@@ -10,9 +10,18 @@ with D one of :data:`tiqf.divergences.CRITERIA` (p = posterior, q = current beli
 the estimated object get score −inf. ``np.argmax`` returns the first maximum, so ties go to the
 lowest candidate index (deterministic for a given candidate order).
 
-:func:`expected_scores` is an option (not the agents' default, see :mod:`agents.agent` for its
-measured effect): the same criterion averaged over poses drawn from the belief, where a pose that
-the ray misses contributes D = 0.
+:func:`drop_edge_hits` applies the agents' ``hit_offset`` safeguard lazily, in score order (same
+choices: 0 of 4200 result rows changed); decision with 1000 candidates after 30 touches
+(``scripts/_bench_agents.py``): median 2.0-3.6 ms per criterion on a shared 2-core machine, was
+3.0-6.3 ms when every hit was checked.
+
+:func:`expected_scores` is an option (not the agents' default, ``pose_samples`` = K > 1 of
+:class:`agents.agent.TouchAgent`): the same criterion averaged over the estimate and K - 1 poses
+drawn from the belief (:func:`sample_poses`), where a pose that the ray misses contributes D = 0:
+the expectation over the outcome. It favours long shots (high gain, 30-70 % predicted hits) on an
+overconfident belief: KL, K = 8, 4x inflated covariance, 30 paired runs x 20 touches (500
+candidates): 15.0 contacts, 6.1 mm median ADI at touch 15, 70 % success (16x: 15.5, 6.7 mm, 67 %;
+the default: 17.3 contacts, 5.3 mm, 90 %).
 """
 
 from __future__ import annotations
@@ -21,7 +30,9 @@ import numpy as np
 import trimesh
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
+from tiqf import quaternion
 from tiqf.divergences import CRITERIA
+from tiqf.measurement import tangent_basis
 
 
 class RayCaster:
@@ -152,6 +163,41 @@ def hypothetical_contacts(
     return points
 
 
+def drop_edge_hits(
+    caster: RayCaster,
+    rays: np.ndarray,
+    T_world_object: np.ndarray,
+    hits: np.ndarray,
+    scores: np.ndarray,
+    offset: float,
+    chunk: int = 32,
+) -> None:
+    """Apply the ``offset`` check of :func:`robust_hits` in descending score order, in place.
+
+    Candidates are examined best first (ties by index), ``chunk`` at a time, until one passes;
+    those that fail get score −inf and a NaN hit. The choice (first argmax) is the same as checking
+    every hit first, but only ~``chunk`` candidates are cast 4 more times instead of all of them;
+    unexamined candidates keep their score and hit.
+
+    Args:
+        caster: ray caster of the object mesh. rays: (C, 6) candidate rays (world).
+        T_world_object: (4, 4) the estimate. offset: sideways shift (m); <= 0 does nothing.
+        hits: (C, 3) hypothetical contacts (world m, NaN = miss), modified in place.
+        scores: (C,) scores (−inf = not a candidate), modified in place.
+    """
+    if offset <= 0.0:
+        return
+    order = np.argsort(-scores, kind="stable")  # best first, ties by index; -inf last
+    order = order[np.isfinite(scores[order])]
+    for start in range(0, len(order), chunk):
+        part = order[start : start + chunk]
+        ok = robust_hits(caster, rays[part], T_world_object, offset)
+        scores[part[~ok]] = -np.inf
+        hits[part[~ok]] = np.nan
+        if ok.any():
+            return
+
+
 def align_signs(means: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Flip quaternions (C, 4) onto the hemisphere of ``reference`` (4,): q, −q are one rotation."""
     sign = np.where(means @ reference < 0.0, -1.0, 1.0)  # (C,)
@@ -202,6 +248,49 @@ def lookahead_scores(filt, points: np.ndarray, criterion: str) -> np.ndarray:
     return scores
 
 
+def sample_poses(filt, n: int, rng: np.random.Generator, inflation: float = 1.0) -> np.ndarray:
+    """Poses (n, 4, 4) T_world_object drawn around a filter's belief; the first is the estimate.
+
+    Rotations x̄ ⊗ [1, δ]/‖·‖ with δ ~ N(0, inflation · cov_t) in the tangent space at x̄ (δ is half
+    the body-frame rotation vector), each turned about the data centroid, t_k = s̄ - R_k ō (eq. 14),
+    so the measured points stay where they are on average. Before any update the draws are around
+    the prior with Σ0 (so with the default σ0 every rotation is as likely), all with t_k = t̂.
+
+    Built on the public API of :class:`tiqf.TIQF` only: cov_t = Bᵀ Σ̄ B with the tangent basis B
+    at x̄ (exact: Σ̄ = B cov_t Bᵀ + radial x̄x̄ᵀ and Bᵀx̄ = 0), and ō = R̂ᵀ(s̄ - t̂) (the exact
+    inverse of t̂ = s̄ - R̂ ō).
+
+    Args:
+        filt: a :class:`tiqf.TIQF` (``mean``, ``cov``, ``pose``, ``points``; unchanged).
+        n: number of poses (>= 1); pose 0 is ``filt.pose`` itself, bit for bit.
+        rng: the caller's generator (the only source of randomness).
+        inflation: variance factor (> 0) on the tangent covariance; the ICP-style Σ̄ is
+            overconfident (:mod:`tiqf.filter`: E[δᵀΣ⁻¹δ] ~12 instead of 3 at 5 mm).
+    """
+    if not isinstance(n, int | np.integer) or n < 1:
+        raise ValueError(f"n must be a positive integer number of poses, got {n!r}")
+    if not (np.isfinite(inflation) and inflation > 0.0):
+        raise ValueError(f"inflation must be a finite variance factor > 0, got {inflation!r}")
+    x_bar, T_hat, S = filt.mean, filt.pose, filt.points  # (4,), (4, 4), (N, 3)
+    B = tangent_basis(x_bar)  # (4, 3)
+    cov_t = B.T @ filt.cov @ B  # tangent block of Σ̄
+    L = np.linalg.cholesky(inflation * cov_t)  # (3, 3), δ = L ε
+    delta = rng.standard_normal((n - 1, 3)) @ L.T  # (n-1, 3) tangent draws
+    y = np.concatenate([np.ones((n - 1, 1)), delta], axis=1)
+    y /= np.linalg.norm(y, axis=1, keepdims=True)  # [1, δ]/‖·‖
+    R = quaternion.to_matrix(quaternion.multiply(x_bar, y))  # (n-1, 3, 3) of x̄ ⊗ y
+    if len(S):
+        s_bar = S.mean(axis=0)
+        o_bar = T_hat[:3, :3].T @ (s_bar - T_hat[:3, 3])  # ō = R̂ᵀ(s̄ - t̂)
+        t = s_bar - R @ o_bar  # t_k = s̄ - R_k ō (eq. 14)
+    else:
+        t = np.broadcast_to(T_hat[:3, 3], (n - 1, 3))
+    T = np.repeat(np.eye(4)[None], n, axis=0)
+    T[1:, :3, :3], T[1:, :3, 3] = R, t
+    T[0] = T_hat  # bit for bit the estimate
+    return T
+
+
 def expected_scores(
     filt,
     caster: RayCaster,
@@ -213,7 +302,7 @@ def expected_scores(
     """Information gain of candidate rays averaged over K poses drawn from the belief.
 
     The paper scores the touch the ray would make on the object *at the estimate*. Here the
-    hypothetical measurement ẑ is predicted on each of K poses T_k (``filt.sample_poses``): its
+    hypothetical measurement ẑ is predicted on each of K poses T_k (:func:`sample_poses`): its
     surface point o_k = T_k⁻¹ ẑ_k has the known correspondence, and its posterior is
     ``filt.lookahead`` of the same model point at the estimate, T̂ o_k. A ray that misses T_k (or
     grazes it, cos(incidence) < ``min_incidence_cos``) yields no update, i.e. D = 0, so the score

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import trimesh
+from _bunny_points import bunny_points, touch_trial
 from scipy.spatial.transform import Rotation
 
 from agents import CRITERIA
@@ -12,9 +13,12 @@ from agents.planner import (
     expected_scores,
     hypothetical_contacts,
     lookahead_scores,
+    sample_poses,
     score_posteriors,
 )
 from tiqf import TIQF
+from tiqf import quaternion as Q
+from tiqf.measurement import tangent_basis
 
 
 def _pose(rotvec, t):
@@ -195,3 +199,42 @@ def test_expected_scores_average_the_gain_over_poses_a_miss_counts_zero(line_fil
     half, rate = expected_scores(line_filter, caster, LINE_RAYS, np.stack([T, far]), criterion)
     np.testing.assert_allclose(half[np.isfinite(plain)], 0.5 * same[np.isfinite(plain)])
     np.testing.assert_array_equal(rate, np.where(np.isfinite(plain), 0.5, 0.0))
+
+
+# ------------------------------------------------------------------ pose samples
+@pytest.fixture(scope="module")
+def registered_bunny():
+    """TIQF registered on 12 noisy bunny touches (5 mm), as in tests/test_tiqf_filter.py."""
+    rng = np.random.default_rng(10)
+    _, prior, pts = touch_trial(rng, 12, 0.005)
+    f = TIQF(bunny_points(20_000, seed=1), np.eye(4), noise_std=0.005)
+    f.reset(prior)
+    f.update(pts)
+    return f
+
+
+def test_sample_poses_follow_the_belief_and_keep_the_data_centroid(registered_bunny):
+    f = registered_bunny
+    T = sample_poses(f, 4000, np.random.default_rng(0), inflation=4.0)
+    assert T.shape == (4000, 4, 4)
+    np.testing.assert_array_equal(T[0], f.pose)
+    RRt = T[:, :3, :3] @ np.swapaxes(T[:, :3, :3], 1, 2)
+    np.testing.assert_allclose(RRt, np.broadcast_to(np.eye(3), RRt.shape), atol=1e-12)
+    # tangent draws δ (half rotation vectors in the body frame) have covariance 4·cov_t
+    x = np.array([Q.from_matrix(R) for R in T[1:, :3, :3]])
+    rel = np.array([Q.multiply(Q.conjugate(f.mean), q) for q in x])
+    rel *= np.sign(rel[:, :1])
+    delta = rel[:, 1:] / rel[:, :1]
+    B = tangent_basis(f.mean)
+    cov_t = B.T @ f.cov @ B
+    np.testing.assert_allclose(np.cov(delta.T), 4.0 * cov_t, rtol=0.1, atol=0.1 * cov_t.max())
+    # every pose is turned about the data centroid: s̄ stays where the estimate puts it
+    s_bar = f.points.mean(axis=0)
+    c_obj = f.pose[:3, :3].T @ (s_bar - f.pose[:3, 3])
+    moved = T[:, :3, :3] @ c_obj + T[:, :3, 3]
+    np.testing.assert_allclose(moved, np.tile(s_bar, (4000, 1)), atol=1e-9)
+    again = sample_poses(f, 4000, np.random.default_rng(0), inflation=4.0)
+    np.testing.assert_array_equal(T, again)
+    for bad in (dict(n=0), dict(n=3, inflation=0.0), dict(n=2.5)):
+        with pytest.raises(ValueError, match="n|inflation"):
+            sample_poses(f, rng=np.random.default_rng(0), **bad)

@@ -277,33 +277,7 @@ def test_lookahead_without_points_returns_the_prior():
     np.testing.assert_allclose(means, np.tile(f.mean, (3, 1)))
 
 
-# ------------------------------------------------------------------ pose samples and penalty
-def test_sample_poses_follow_the_belief_and_keep_the_data_centroid(registered):
-    f, _ = registered
-    T = f.sample_poses(4000, np.random.default_rng(0), inflation=4.0)
-    assert T.shape == (4000, 4, 4)
-    np.testing.assert_array_equal(T[0], f.pose)
-    RRt = T[:, :3, :3] @ np.swapaxes(T[:, :3, :3], 1, 2)
-    np.testing.assert_allclose(RRt, np.broadcast_to(np.eye(3), RRt.shape), atol=1e-12)
-    # tangent draws δ (half rotation vectors in the body frame) have covariance 4·cov_t
-    x = np.array([Q.from_matrix(R) for R in T[1:, :3, :3]])
-    rel = np.array([Q.multiply(Q.conjugate(f.mean), q) for q in x])
-    rel *= np.sign(rel[:, :1])
-    delta = rel[:, 1:] / rel[:, :1]
-    cov_t = tangent_block(f.mean, f.cov)
-    np.testing.assert_allclose(np.cov(delta.T), 4.0 * cov_t, rtol=0.1, atol=0.1 * cov_t.max())
-    # every pose is turned about the data centroid: s̄ stays where the estimate puts it
-    s_bar = f.points.mean(axis=0)
-    c_obj = f.pose[:3, :3].T @ (s_bar - f.pose[:3, 3])
-    moved = T[:, :3, :3] @ c_obj + T[:, :3, 3]
-    np.testing.assert_allclose(moved, np.tile(s_bar, (4000, 1)), atol=1e-9)
-    again = f.sample_poses(4000, np.random.default_rng(0), inflation=4.0)
-    np.testing.assert_array_equal(T, again)
-    for bad in (dict(n=0), dict(n=3, inflation=0.0), dict(n=2.5)):
-        with pytest.raises(ValueError, match="n|inflation"):
-            f.sample_poses(rng=np.random.default_rng(0), **bad)
-
-
+# ------------------------------------------------------------------ penalty
 def test_penalty_steers_the_choice_of_registration_hypothesis():
     """A trial (30 points, 1 mm) where plain registration stops 11° off; a penalty of 1 m² on
     poses more than 10° from the truth (standing in for evidence the residual lacks) makes the

@@ -41,11 +41,12 @@ Choices made here, and why (DESIGN.md §3 pitfalls):
   instead of the nearest sample were tried: more accurate noise-free (0.05°) but ~50 instead of ~30
   iterations and no better at 5 mm, so not kept.
 * **Penalty.** An optional ``penalty(poses (K, 4, 4)) -> (K,) m²`` adds evidence the residual
-  lacks (the agents use it for what the probe rays showed, see :mod:`agents.agent`): hypotheses
-  are compared (pruning, final choice) by residual + penalty, and restarts also run whenever the
-  estimate's penalty is > 0. Without it the filter behaves exactly as above.
-* **Pose samples.** :meth:`TIQF.sample_poses` draws poses from the belief for planners that want
-  an expectation over pose uncertainty.
+  lacks (the agents use it for what the probe rays showed, see :mod:`agents.consistency`):
+  hypotheses are compared (pruning, final choice) by residual + penalty, and restarts also run
+  whenever the estimate's penalty is > 0. Without it the filter behaves exactly as above.
+* **Pose samples.** Planners that want an expectation over pose uncertainty draw poses from the
+  public belief (:attr:`TIQF.mean`, :attr:`TIQF.cov`, :attr:`TIQF.pose`, :attr:`TIQF.points`),
+  e.g. :func:`agents.planner.sample_poses`; the filter itself never samples.
 
 Limitation: like any ICP covariance (Censi 2007) Σ̄ ignores the correspondence error of sliding
 nearest neighbours and is overconfident: E[δᵀΣ⁻¹δ] is ~12 instead of 3 at 5 mm noise (~50 at 1 mm).
@@ -285,41 +286,6 @@ class TIQF:
         W = inv3(tangent_noise(self.pair_var, b.cov_t, b.radial))  # (Bᵀ Σh B)⁻¹ (eq. 12)
         info = b.info_t + np.swapaxes(Hx, 1, 2) @ W @ Hx  # Σ'⁻¹ = Σ̄⁻¹ + Hᵀ Σh⁻¹ H
         return means, embed_covariance(means, sym3_inv(info), np.repeat(b.radial, C))
-
-    def sample_poses(self, n: int, rng: np.random.Generator, inflation: float = 1.0) -> np.ndarray:
-        """Poses (n, 4, 4) T_world_object drawn around the belief; the first is the estimate.
-
-        Rotations x̄ ⊗ [1, δ]/‖·‖ with δ ~ N(0, inflation · cov_t) in the tangent space (δ is half
-        the body-frame rotation vector), each turned about the data centroid, t_k = s̄ - R_k ō
-        (eq. 14), so the measured points stay where they are on average. Before any update the
-        draws are around the prior with Σ0 (so with the default σ0 every rotation is as likely).
-
-        Args:
-            n: number of poses (>= 1); pose 0 is :attr:`pose` itself.
-            rng: the caller's generator (the only source of randomness).
-            inflation: variance factor (> 0) on the tangent covariance; the ICP-style Σ̄ is
-                overconfident (module docstring: E[δᵀΣ⁻¹δ] ~12 instead of 3 at 5 mm).
-        """
-        if not isinstance(n, int | np.integer) or n < 1:
-            raise ValueError(f"n must be a positive integer number of poses, got {n!r}")
-        if not (np.isfinite(inflation) and inflation > 0.0):
-            raise ValueError(f"inflation must be a finite variance factor > 0, got {inflation!r}")
-        b = self._belief
-        L = np.linalg.cholesky(inflation * b.cov_t[0])  # (3, 3), δ = L ε
-        delta = rng.standard_normal((n - 1, 3)) @ L.T  # (n-1, 3) tangent draws
-        y = np.concatenate([np.ones((n - 1, 1)), delta], axis=1)
-        y /= np.linalg.norm(y, axis=1, keepdims=True)  # [1, δ]/‖·‖
-        x = np.concatenate([b.x, fast_multiply(np.repeat(b.x, n - 1, 0), y)])  # (n, 4) x̄ ⊗ y
-        R = fast_rotation_matrices(x)  # (n, 3, 3)
-        if len(self._points):
-            s_bar = self._points.mean(axis=0)
-            t = s_bar - R @ b.o_bar[0]  # t_k = s̄ - R_k ō (eq. 14)
-        else:
-            t = np.repeat(b.t, n, axis=0)
-        T = np.repeat(np.eye(4)[None], n, axis=0)
-        T[:, :3, :3], T[:, :3, 3] = R, t
-        T[0] = self.pose  # bit for bit the estimate
-        return T
 
     # ------------------------------------------------------------------ registration
     def _restart_states(self, s_bar: np.ndarray, best: _State) -> _State:
