@@ -17,7 +17,8 @@ from collections.abc import Iterable
 from importlib import metadata
 from pathlib import Path
 
-from agents.rollout import RolloutSettings, object_diameter
+from agents.rollout import RolloutSettings
+from tiqf.metrics import object_diameter
 
 PACKAGES = (
     "tactilepose",
@@ -96,7 +97,7 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
     kwargs = settings.env_kwargs(render=False)
     env = gymnasium.make("TactilePose-v0", **kwargs)
     try:
-        diameter = object_diameter(env.unwrapped.object_mesh)
+        diameter = object_diameter(env.unwrapped.object_mesh.vertices)
         env_args = _defaults(type(env.unwrapped).__init__) | kwargs
     finally:
         env.close()

@@ -147,13 +147,6 @@ def metric_points(mesh, n: int) -> np.ndarray:
     return np.asarray(points, dtype=np.float64)
 
 
-def object_diameter(mesh) -> float:
-    """Largest distance between two points of ``mesh`` (m), from its convex hull's vertices."""
-    from scipy.spatial.distance import pdist
-
-    return float(pdist(np.asarray(mesh.convex_hull.vertices)).max())
-
-
 class EpisodeHooks(Protocol):
     """Callbacks of :meth:`EpisodeRunner.run` (used by :mod:`agents.video`)."""
 
