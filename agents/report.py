@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents import AGENT_NAMES
 from agents.claims import SUCCESS_ADI_M, check_claims
 from agents.rollout import CSV_COLUMNS
 
@@ -33,7 +34,7 @@ CHECKPOINTS = (5, 10, 15, 20, 30)
 SUCCESS_TOUCH = 15
 """Touch count at which success rates are reported (the paper's ~15 touches)."""
 
-CRITERIA_ORDER = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig", "random")
+CRITERIA_ORDER = AGENT_NAMES
 """Canonical order (and colour index) of the criteria in tables and plots."""
 
 LABELS = {

@@ -20,6 +20,8 @@ from typing import Protocol
 
 import numpy as np
 
+from agents import AGENT_NAMES
+
 CSV_COLUMNS = (
     "criterion",
     "run",
@@ -38,7 +40,7 @@ CSV_COLUMNS = (
 )
 """Columns of ``results.csv``, in order (DESIGN.md §2, then the ICP baseline extras)."""
 
-CRITERIA = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig", "random")
+CRITERIA = AGENT_NAMES
 """Every criterion name an episode accepts (``random`` = :class:`agents.RandomAgent`)."""
 
 METRIC_POINTS_SEED = 0
@@ -171,6 +173,7 @@ class EpisodeRunner:
 
     def __init__(self, settings: RolloutSettings, render: bool = False) -> None:
         import gymnasium
+        from scipy.spatial import cKDTree
 
         import envs  # noqa: F401  (registers TactilePose-v0)
         from agents import IcpEstimator
@@ -179,13 +182,21 @@ class EpisodeRunner:
         self.env = gymnasium.make("TactilePose-v0", **settings.env_kwargs(render))
         self.mesh = self.env.unwrapped.object_mesh
         self.metric_points = metric_points(self.mesh, settings.n_metric_points)
-        self.icp = IcpEstimator(self.mesh)
+        self._metric_tree = cKDTree(self.metric_points)  # ADI queries, built once
+        # ICP starts when TIQF does: at contact n_random_touches + 1 (>= 3 points for Procrustes).
+        self.icp = IcpEstimator(self.mesh, min_points=max(3, settings.n_random_touches + 1))
+        self._agents: dict = {}
 
-    def make_agent(self, criterion: str, rng: np.random.Generator):
-        """A fresh agent for ``criterion`` drawing from ``rng``."""
+    def agent(self, criterion: str, rng: np.random.Generator):
+        """The agent for ``criterion``: built once per runner (embree BVH, 20 000 model points,
+        KD-tree: ~65 ms) and reused; ``reset(obs, rng=...)`` clears its episode state."""
         from agents import make_agent
 
-        return make_agent(criterion, self.mesh, rng, **self.settings.agent_kwargs())
+        if criterion not in self._agents:
+            self._agents[criterion] = make_agent(
+                criterion, self.mesh, rng, **self.settings.agent_kwargs()
+            )
+        return self._agents[criterion]
 
     def errors(self, T_gt: np.ndarray, T_est: np.ndarray) -> tuple[float, float, float, float]:
         """(position m, rotation deg, ADD m, ADI m) of ``T_est`` against ``T_gt`` (4x4 each)."""
@@ -196,17 +207,18 @@ class EpisodeRunner:
             float(metrics.translation_error(T_gt, T_est)),
             float(metrics.rotation_error_deg(T_gt, T_est)),
             float(metrics.add(T_gt, T_est, pts)),
-            float(metrics.adi(T_gt, T_est, pts)),
+            float(metrics.adi(T_gt, T_est, pts, tree=self._metric_tree)),
         )
 
     def run(self, spec: EpisodeSpec, hooks: EpisodeHooks | None = None) -> list[dict]:
         """Play one episode; returns ``settings.touches`` rows keyed by :data:`CSV_COLUMNS`."""
         from tiqf.quaternion import pose_to_matrix
 
-        agent = self.make_agent(spec.criterion, agent_rng(spec.seed))
+        rng = agent_rng(spec.seed)
+        agent = self.agent(spec.criterion, rng)
         obs, info = self.env.reset(seed=int(spec.seed))
         T_gt = pose_to_matrix(np.asarray(info["object_pose"], dtype=np.float64))
-        agent.reset(obs)
+        agent.reset(obs, rng=rng)
         T_icp = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.icp.reset(T_icp)
         if hooks is not None:

@@ -21,6 +21,8 @@ import sys
 import time
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]  # outputs default under the repository
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -68,7 +70,7 @@ def machine() -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("bench_results.json"))
+    p.add_argument("--out", type=Path, default=ROOT / "bench_results.json")
     p.add_argument("--sections", default=",".join(SECTIONS))
     args = p.parse_args(argv)
     names = [s.strip() for s in args.sections.split(",") if s.strip()]

@@ -12,6 +12,8 @@ import argparse
 import os
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]  # outputs default under the repository
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tqdm import tqdm  # noqa: E402
@@ -32,7 +34,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--width", type=int, default=640, help="frame width (multiple of 16)")
     p.add_argument("--height", type=int, default=480, help="frame height (multiple of 16)")
     p.add_argument("--fps", type=float, default=20.0, help="frames per simulated second")
-    p.add_argument("--out", type=Path, default=Path("episode.mp4"), help="output mp4")
+    p.add_argument("--out", type=Path, default=ROOT / "runs" / "episode.mp4", help="output mp4")
     return p.parse_args(argv)
 
 

@@ -14,6 +14,8 @@ import argparse
 import os
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]  # outputs default under the repository
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tqdm import tqdm  # noqa: E402
@@ -30,7 +32,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--candidates", type=int, default=500, help="candidate rays per decision")
     p.add_argument("--workers", type=int, default=default_workers(), help="worker processes")
     p.add_argument("--backend", choices=("process", "ray"), default="process")
-    p.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder")
+    p.add_argument("--out", type=Path, default=ROOT / "runs" / "demo", help="output folder")
     p.add_argument("--videos", type=int, default=1, help="videos per criterion (runs 0..K-1)")
     p.add_argument("--seed", type=int, default=0, help="base seed of the paired runs")
     p.add_argument("--object", default="bunny", help="bundled object name or mesh path")
