@@ -13,7 +13,7 @@ lowest candidate index (deterministic for a given candidate order).
 :func:`drop_edge_hits` applies the agents' ``hit_offset`` safeguard lazily, in score order (same
 choices: 0 of 4200 result rows changed); decision with 1000 candidates after 30 touches
 (``scripts/_bench_agents.py``): median 2.0-3.6 ms per criterion on a shared 2-core machine in the
-helper's run, 2.0-4.2 ms in ``bench_results.json`` (was 3.0-6.3 ms when every hit was checked).
+helper's run, 2.1-3.0 ms in ``bench_results.json`` (was 3.0-6.3 ms when every hit was checked).
 
 :func:`expected_scores` is an option (not the agents' default, ``pose_samples`` = K > 1 of
 :class:`agents.agent.TouchAgent`): the same criterion averaged over the estimate and K - 1 poses
