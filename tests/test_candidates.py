@@ -139,3 +139,16 @@ def test_bad_sample_arguments_raise():
         sampler.sample(np.eye(4), 0, np.random.default_rng(0))
     with pytest.raises(ValueError, match="4x4"):
         sampler.sample(np.eye(3), 5, np.random.default_rng(0))
+
+
+def test_workspace_matches_the_env_action_space():
+    """agents may not import envs, so the cube's half side is written twice: pin the two."""
+    import gymnasium
+
+    import envs  # noqa: F401  (registers TactilePose-v0)
+    from agents.candidates import WORKSPACE_HALF
+
+    env = gymnasium.make("TactilePose-v0")
+    np.testing.assert_array_equal(env.action_space.high[:3], WORKSPACE_HALF)
+    np.testing.assert_array_equal(env.action_space.low[:3], -WORKSPACE_HALF)
+    env.close()
