@@ -63,7 +63,6 @@ from scipy.spatial import cKDTree
 
 from tiqf import quaternion
 from tiqf.measurement import (
-    L_TENSOR,
     embed_covariance,
     fast_multiply,
     fast_rotation_matrices,
@@ -71,6 +70,7 @@ from tiqf.measurement import (
     pseudo_measurement,
     skew,
     sym3_inv,
+    tangent_basis,
     tangent_noise,
 )
 
@@ -372,7 +372,7 @@ class TIQF:
         info += np.eye(4) / self.sigma0  # Σ⁻¹ = Σ0⁻¹ + Σ Hᵀ Σh⁻¹ H (eq. 10-11, information form)
         y = np.linalg.solve(info, np.broadcast_to(_E0 / self.sigma0, (K, 4, 1)))[..., 0]  # eq. 9
         y /= np.linalg.norm(y, axis=-1, keepdims=True)  # x / ‖x‖ (eq. 13); y·e0 > 0 always
-        B = (y @ L_TENSOR.reshape(4, 16)).reshape(K, 4, 4)[:, :, 1:]  # tangent basis at y
+        B = tangent_basis(y)  # tangent basis at y, (K, 4, 3)
         info_t = np.swapaxes(B, 1, 2) @ info @ B  # information on the tangent space
         info_t = 0.5 * (info_t + np.swapaxes(info_t, 1, 2))
         return fast_multiply(x, y), info_t, inv3(info_t)  # x̄ ⊗ y; tangent block of Σ̄

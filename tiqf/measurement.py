@@ -59,16 +59,7 @@ def tangent_basis(x: np.ndarray) -> np.ndarray:
 
     Columns 1..3 of the left-multiplication matrix L(x); ``L(x)`` is orthogonal with first column x.
     """
-    w, a, b, c = np.moveaxis(x, -1, 0)
-    return np.stack(
-        [
-            np.stack([-a, -b, -c], axis=-1),
-            np.stack([w, -c, b], axis=-1),
-            np.stack([c, w, -a], axis=-1),
-            np.stack([-b, a, w], axis=-1),
-        ],
-        axis=-2,
-    )
+    return left_matrix(x)[..., 1:]
 
 
 def tangent_noise(var: float, cov_t: np.ndarray, radial: np.ndarray) -> np.ndarray:
