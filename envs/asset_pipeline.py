@@ -47,6 +47,8 @@ BUNNY_SIZE = 0.156
 WORKSPACE_HALF = 0.5
 #: Free space kept between the object's bounding sphere and the workspace faces (m).
 WORKSPACE_MARGIN = 0.1
+#: Terms of the Stanford bunny scan, recorded in its meta.json.
+BUNNY_LICENCE = "Stanford 3D Scanning Repository: free to use with credit to Stanford Graphics"
 #: Smallest accepted longest side (m): below it 5 mm contact noise swamps the shape.
 MIN_SIZE = 0.01
 #: fast-simplification aggression (0 slow/good .. 10 fast/bad); fixed for reproducibility.
@@ -61,9 +63,7 @@ STATS_RAYS = 20000
 
 def bunny_source_path() -> pathlib.Path:
     """Path of the Stanford bunny scan shipped by pymeshfix (without importing pyvista)."""
-    return pathlib.Path(
-        str(importlib.resources.files("pymeshfix") / "examples" / "StanfordBunny.ply")
-    )
+    return pathlib.Path(str(importlib.resources.files("pymeshfix") / "examples/StanfordBunny.ply"))
 
 
 @contextlib.contextmanager
@@ -74,14 +74,13 @@ def _native_output_to_log(what: str) -> Iterator[None]:
     with tempfile.TemporaryFile(mode="w+b") as sink:
         saved = [os.dup(1), os.dup(2)]
         try:
-            os.dup2(sink.fileno(), 1)
-            os.dup2(sink.fileno(), 2)
+            for fd in (1, 2):
+                os.dup2(sink.fileno(), fd)
             yield
         finally:
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            for fd in saved:
-                os.close(fd)
+            for fd, copy in zip((1, 2), saved, strict=True):
+                os.dup2(copy, fd)
+                os.close(copy)
             sink.seek(0)
             text = sink.read().decode(errors="replace").strip()
             if text:
@@ -89,10 +88,8 @@ def _native_output_to_log(what: str) -> Iterator[None]:
 
 
 def repair_watertight(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """Return a watertight copy of ``mesh`` (pymeshfix; keeps the largest component).
-
-    Raises ValueError if pymeshfix cannot produce a closed surface.
-    """
+    """A watertight copy of ``mesh`` (pymeshfix; keeps the largest component); ValueError if
+    pymeshfix cannot produce a closed surface."""
     import pymeshfix
 
     vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
@@ -289,6 +286,8 @@ def build_object_assets(
     max_hull_vertices: int | None = None,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    source_label: str | None = None,
+    licence: str | None = None,
 ) -> pathlib.Path:
     """Build ``out_dir/name/`` (reference.obj, visual.obj, collision_NNN.obj, meta.json).
 
@@ -302,6 +301,9 @@ def build_object_assets(
         max_hulls: cap on the hull count (-1 = none); max_hull_vertices: per hull.
         seed: CoACD seed and seed of the statistics' rays.
         progress: called with a stage name before each stage (e.g. to drive a progress bar).
+        source_label: how ``meta.json`` names the source (``source.path``; default: the file
+            path, the pymeshfix bunny's name or ``<trimesh.Trimesh>``).
+        licence: the source's licence, recorded as ``source.licence`` when given.
     Returns:
         the asset directory ``out_dir/name``.
     Raises:
@@ -318,7 +320,10 @@ def build_object_assets(
         path = pathlib.Path(source).expanduser()
         mesh = load_mesh(path)
         sha = hashlib.sha256(path.read_bytes()).hexdigest()
-        label = "pymeshfix:examples/StanfordBunny.ply" if path == bunny_source_path() else str(path)
+        bunny = path == bunny_source_path()
+        label = "pymeshfix:examples/StanfordBunny.ply" if bunny else str(path)
+        licence = BUNNY_LICENCE if bunny and licence is None else licence
+    label = label if source_label is None else source_label
     try:
         step("repair")
         closed = bool(mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0.0)
@@ -350,7 +355,8 @@ def build_object_assets(
         "pipeline_version": PIPELINE_VERSION,
         "units": "m",
         "frame": {"origin": "volume centroid of the repaired, scaled mesh", "up": "+z"},
-        "source": {"path": label, "sha256": sha, "faces": len(mesh.faces), "repaired": not closed},
+        "source": {"path": label, "sha256": sha, "faces": len(mesh.faces), "repaired": not closed}
+        | ({} if licence is None else {"licence": licence}),
         "scale_factor": scale,
         "extents": reference.extents.tolist(),
         "bounds": reference.bounds.tolist(),

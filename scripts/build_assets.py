@@ -33,6 +33,8 @@ OPTIONS = {  # flag: (build_object_assets keyword, type, help)
     "--max-hulls": ("max_hulls", int, "cap on the hull count (-1: none)"),
     "--max-hull-vertices": ("max_hull_vertices", int, "CoACD vertex cap per hull"),
     "--seed": ("seed", int, "CoACD and statistics seed"),
+    "--source-label": ("source_label", str, "how meta.json names the source (default: path)"),
+    "--licence": ("licence", str, "the source's licence, recorded in meta.json"),
 }
 
 
