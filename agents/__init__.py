@@ -9,12 +9,17 @@ import numpy as np
 import trimesh
 
 from agents.agent import InfoGainAgent, RandomAgent, TouchAgent
+from agents.belief_agent import BeliefAgent
 from agents.icp import IcpEstimator
 
 CRITERIA = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig")
 """Information-gain criteria of :class:`InfoGainAgent` (keys of ``tiqf.divergences.CRITERIA``)."""
 
-AGENT_NAMES = (*CRITERIA, "random")
+BELIEF_AGENTS = ("mi", "mi_random")
+"""Agents with a pose-hypothesis belief (:class:`BeliefAgent`): expected-information touches, and
+random touches scored by the same belief and estimator (the control)."""
+
+AGENT_NAMES = (*CRITERIA, "random", *BELIEF_AGENTS)
 """Every name :func:`make_agent` accepts; ``random`` is :class:`RandomAgent`."""
 
 
@@ -31,6 +36,9 @@ def make_agent(
     """
     if name == "random":
         return RandomAgent(object_mesh, rng=rng, **kwargs)
+    if name in BELIEF_AGENTS:
+        choice = "mi" if name == "mi" else "random"
+        return BeliefAgent(object_mesh, choice=choice, rng=rng, **kwargs)
     if name in CRITERIA:
         return InfoGainAgent(object_mesh, criterion=name, rng=rng, **kwargs)
     raise ValueError(f"agent name must be one of {AGENT_NAMES}, got {name!r}")
@@ -38,6 +46,8 @@ def make_agent(
 
 __all__ = [
     "AGENT_NAMES",
+    "BELIEF_AGENTS",
+    "BeliefAgent",
     "CRITERIA",
     "IcpEstimator",
     "InfoGainAgent",

@@ -21,15 +21,13 @@ contacts to :meth:`tiqf.TIQF.update`, so from then on the estimate is TIQF's ove
 every later contact is fed as it arrives. Touches that miss (``contact == 0``) add nothing and do
 not count.
 
-The action for contact ``n_random_touches + 1`` already goes through the agent's rule, but the
-filter holds no registered contact yet and :meth:`tiqf.TIQF.lookahead` of an empty filter returns
-the prior for every candidate: all hitting candidates tie and the first one (a random draw) is
-taken. So that one touch is in effect random as well; the paper does not say how it chose it.
+The action for contact ``n_random_touches + 1`` goes through the rule, but the lookahead of an
+empty filter returns the prior for every candidate: all hits tie and the first (a random draw)
+wins, so that touch is in effect random too; the paper does not say how it chose it.
 
 Safeguards against misses (not in the paper; each can be switched off). Information gain prefers
-touches far from the contacts so far, i.e. near the silhouette of the *estimated* object, which
-miss the true one whenever the estimate is off; a miss adds nothing to TIQF, and the next decision
-would pick a similar ray.
+touches near the silhouette of the *estimated* object, which miss the true one whenever the
+estimate is off; a miss adds nothing to TIQF, and the next decision would pick a similar ray.
 
 * ``min_incidence_cos`` = 0.3: a candidate hit meeting the surface at more than ~73° from its
   normal (grazing) counts as a miss.
@@ -37,15 +35,13 @@ would pick a similar ray.
   four directions hits too (:func:`agents.planner.hypothetical_contacts`).
 * ``random_after_miss`` = True: after a touch that missed, the next one is a random hit.
 
-The InfoGainAgent checks ``hit_offset`` lazily (:func:`agents.planner.drop_edge_hits`). Not the
-default: ``pose_samples`` = K > 1 averages the gain over poses drawn from the belief
-(:func:`agents.planner.expected_scores`; measured effect in :mod:`agents.planner`).
+``hit_offset`` is checked lazily (:func:`agents.planner.drop_edge_hits`). Not the default:
+``pose_samples`` = K > 1 (:func:`agents.planner.expected_scores`, measured there).
 
-Registration consistency (issue 4; not in the paper): TIQF also weighs what the probe rays showed
-and the prior's support, through :meth:`TouchAgent.pose_penalty`, the sum of
-:func:`agents.consistency.free_space_penalty` (``free_space_margin``) and
-:func:`agents.consistency.prior_support_penalty` (``prior_max_deg``); :mod:`agents.consistency`
-gives the diagnosis, the settings and the measured before/after numbers.
+Registration consistency (not in the paper): TIQF also weighs what the probe rays showed and the
+prior's support (:meth:`TouchAgent.pose_penalty`; diagnosis and numbers in
+:mod:`agents.consistency`). :mod:`agents.config` names the presets: ``"paper"`` switches every
+safeguard and the consistency evidence off, ``"default"`` is what the agents do unless told.
 """
 
 from __future__ import annotations
@@ -67,6 +63,7 @@ from agents.planner import (
 )
 from tiqf import TIQF
 from tiqf.divergences import CRITERIA
+from tiqf.measurement import tangent_basis
 from tiqf.quaternion import pose_to_matrix
 
 DEFAULT_TIQF_KWARGS = {"restarts": 18, "restart_deg": 45.0, "prune_after": 15}
@@ -309,6 +306,12 @@ class TouchAgent:
     def points(self) -> np.ndarray:
         """(k, 3) contact points so far (world, m)."""
         return self._points.copy()
+
+    def rotation_covariance(self) -> np.ndarray:
+        """(3, 3) rad² covariance of the body-frame rotation error log(R̂ᵀ R): 4 Bᵀ Σ̄ B (the
+        rotation vector is twice the tangent δ of x̄ ⊗ [1, δ]); Σ0's before registration."""
+        B = tangent_basis(self.filter.mean)  # (4, 3)
+        return 4.0 * B.T @ self.filter.cov @ B
 
     @property
     def registering(self) -> bool:

@@ -325,6 +325,37 @@ def run_batch(
     if report:
         from agents.report import write_report
 
-        write_report(out, diameter, config.settings.n_random_touches)
+        write_report(out, diameter, config.settings.n_random_touches, config.settings.preset)
     videos = [Path(j.video) for j in jobs if j.video is not None]
     return BatchResult(out, out / "results.csv", config_path, videos, done, wall)
+
+
+def run_objects(
+    config: BatchConfig,
+    objects: list[str],
+    out_dir: str | Path,
+    progress: Callable[[int, int, Job], None] | None = None,
+) -> list[BatchResult]:
+    """:func:`run_batch` of ``config`` once per object (the same seeds), into ``out_dir/<name>/``,
+    then ``out_dir/summary.md``: the answer table of every object
+    (:func:`agents.comparison.objects_markdown`).
+
+    Args:
+        config: the batch; its ``settings.object`` is replaced by each of ``objects``.
+        objects: bundled names or mesh paths (distinct); a path's folder is named by its stem.
+        out_dir, progress: as for :func:`run_batch`.
+    """
+    from dataclasses import replace
+
+    from agents.comparison import objects_markdown
+    from agents.report import LABELS, load_results
+
+    names = [Path(o).stem if ("/" in o or "." in o) else o for o in objects]
+    if not objects or len(set(names)) != len(names):
+        raise ValueError(f"objects must be distinct names or paths, got {objects}")
+    configs = [replace(config, settings=replace(config.settings, object=o)) for o in objects]
+    out = Path(out_dir).resolve()
+    results = [run_batch(c, out / n, progress) for c, n in zip(configs, names, strict=True)]
+    tables = {n: load_results(r.csv_path) for n, r in zip(names, results, strict=True)}
+    (out / "summary.md").write_text(objects_markdown(tables, LABELS))
+    return results

@@ -180,7 +180,9 @@ def check_claims(res: Results) -> str:
 
 def _baselines(res: Results, t15: int) -> str:
     """Reference numbers beside the claims (no verdict): random choice and ICP at touch t15."""
-    gain = [c for c in res.criteria if c != "random"]
+    from agents import CRITERIA as GAIN_CRITERIA
+
+    gain = [c for c in res.criteria if c in GAIN_CRITERIA]
     parts = []
     if gain:
         med = _medians_at(res, gain, "adi_m", t15)

@@ -51,6 +51,7 @@ class RayCaster:
         self.mesh = mesh
         self._intersector = RayMeshIntersector(mesh)
         self._face_normals = np.array(mesh.face_normals)  # (F, 3) object frame, read once
+        self._v0 = np.array(mesh.triangles[:, 0])  # (F, 3) first vertex of each face
 
     def cast(self, rays: np.ndarray, T_world_object: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Intersect rays with the mesh at ``T_world_object``.
@@ -110,6 +111,39 @@ class RayCaster:
         points[index_ray] = loc
         cos_inc[index_ray] = -np.einsum("ij,ij->i", self._face_normals[index_tri], d[index_ray])
         return points.reshape(K, C, 3), cos_inc.reshape(K, C)
+
+    def cast_poses_travel(
+        self, rays: np.ndarray, poses: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Distance along each of C world rays to its first hit on the mesh at each of K poses.
+
+        The fast path of the planners: embree's first-hit triangle only
+        (``intersects_first``), then the ray–plane distance s = (v₀ − o)·n / (d·n) of that
+        triangle, all in the object frame (a rigid motion keeps distances).
+
+        Args:
+            rays: (C, 6) ``[origin (3) world m, unit direction (3)]``. poses: (K, 4, 4).
+
+        Returns:
+            distance (K, C) m from the origin to the hit (NaN: miss), cos_incidence (K, C) −n·d.
+        """
+        rays = np.asarray(rays, dtype=np.float64)
+        R, t = poses[:, :3, :3], poses[:, :3, 3]  # (K, 3, 3), (K, 3)
+        K, C = len(poses), len(rays)
+        origin_obj = ((rays[None, :, :3] - t[:, None]) @ R).reshape(-1, 3)  # Rᵀ(s − t), rows
+        direction_obj = (rays[None, :, 3:] @ R).reshape(-1, 3)  # Rᵀ d
+        distance = np.full(K * C, np.nan)
+        cos_inc = np.full(K * C, np.nan)
+        if K * C:
+            tri = self._intersector.intersects_first(origin_obj, direction_obj)  # -1: miss
+            hit = np.flatnonzero(tri >= 0)
+            n = self._face_normals[tri[hit]]
+            d = direction_obj[hit]
+            dn = np.einsum("ij,ij->i", d, n)
+            v0 = self._v0[tri[hit]]
+            distance[hit] = np.einsum("ij,ij->i", v0 - origin_obj[hit], n) / dn  # ray–plane
+            cos_inc[hit] = -dn
+        return distance.reshape(K, C), cos_inc.reshape(K, C)
 
 
 def perpendicular_frames(directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

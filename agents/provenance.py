@@ -92,6 +92,7 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
 
     import envs  # noqa: F401  (registers TactilePose-v0)
     from agents.agent import TouchAgent
+    from agents.belief_agent import BeliefAgent
     from agents.icp import IcpEstimator
 
     kwargs = settings.env_kwargs(render=False)
@@ -101,11 +102,14 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
         env_args = _defaults(type(env.unwrapped).__init__) | kwargs
     finally:
         env.close()
-    agent_args = _defaults(TouchAgent.__init__) | settings.agent_kwargs()
-    agent_args.pop("rng", None)
+    agent_args = _defaults(TouchAgent.__init__) | settings.agent_kwargs("random")
+    belief_args = _defaults(BeliefAgent.__init__) | settings.agent_kwargs("mi")
+    for args in (agent_args, belief_args):
+        args.pop("rng", None)
     return {
         "object_diameter_m": diameter,
         "env_kwargs": env_args,
         "agent_kwargs": agent_args,
+        "belief_agent_kwargs": belief_args,
         "icp_kwargs": _defaults(IcpEstimator.__init__),
     }

@@ -26,6 +26,7 @@ import numpy as np
 
 from agents import AGENT_NAMES
 from agents.claims import SUCCESS_ADI_M, check_claims
+from agents.comparison import answer_table
 from agents.rollout import CSV_COLUMNS
 
 CHECKPOINTS = (5, 10, 15, 20, 30)
@@ -45,9 +46,11 @@ LABELS = {
     "wasserstein": "Wasserstein",
     "eig": "EIG",
     "random": "random",
+    "mi": "MI (belief)",
+    "mi_random": "random (belief)",
 }
 
-METRICS = ("pos_err_m", "rot_err_deg", "add_m", "adi_m", "decide_ms", "update_ms")
+METRICS = ("pos_err_m", "rot_err_deg", "add_m", "adi_m", "decide_ms", "update_ms", "rot_nees")
 ICP_METRICS = ("icp_pos_err_m", "icp_rot_err_deg", "icp_adi_m")
 
 
@@ -174,18 +177,28 @@ def _stats_table(res: Results, diameter: float, n_random_touches: int) -> list[s
     return lines + [""]
 
 
-def summary_markdown(res: Results, diameter: float, n_random_touches: int = 3) -> str:
-    """The text of ``summary.md`` for ``res``; ``diameter`` (m) is the object diameter."""
+def summary_markdown(
+    res: Results, diameter: float, n_random_touches: int = 3, preset: str | None = None
+) -> str:
+    """The text of ``summary.md`` for ``res``; ``diameter`` (m) is the object diameter,
+    ``preset`` the paper agents' preset (:mod:`agents.config`), named in the text."""
     if not (math.isfinite(diameter) and diameter > 0):
         raise ValueError(f"diameter must be a positive length in m, got {diameter}")
     n_runs, n_touches = len(res.runs), int(res.touches[-1])
+    setup = f"Preset of the paper agents: `{preset}`. " if preset else ""
     out = [
         "# Rollout summary",
         "",
         f"{len(res.criteria)} criteria x {n_runs} runs x {n_touches} touches; object diameter "
-        f"{1000 * diameter:.1f} mm; the first {n_random_touches} touches are random, registration "
-        "starts at the next one. Runs are paired: run r of every criterion shares the true pose, "
-        "the prior and the noise seed. The ICP baseline is fed the same touches as TIQF.",
+        f"{1000 * diameter:.1f} mm; for the paper agents the first {n_random_touches} touches are "
+        "random, registration starts at the next one (the belief agents `mi`, `mi_random` use "
+        "every touch from the first). Runs are paired: run r of every criterion shares the true "
+        f"pose, the prior and the noise seed. The ICP baseline is fed the same touches as TIQF. "
+        f"{setup}",
+        "",
+        "## Does choosing touches pay off?",
+        "",
+        *answer_table(res, LABELS),
         "",
         "## ADI (ADD-S)",
         "",
@@ -231,10 +244,13 @@ def _colors(criteria: list[str]) -> dict[str, tuple]:
 
     cmap = matplotlib.colormaps["tab10"]
     extra = [c for c in criteria if c not in CRITERIA_ORDER]
-    return {
+    colors = {
         c: cmap(CRITERIA_ORDER.index(c) if c in CRITERIA_ORDER else 7 + extra.index(c) % 3)
         for c in criteria
     }
+    if "mi" in colors:
+        colors["mi"] = (0.0, 0.0, 0.0, 1.0)  # the answer's agent: black, beside the dashed ICP
+    return colors
 
 
 def _plain_log_ticks(ax) -> None:
@@ -248,9 +264,10 @@ def _plain_log_ticks(ax) -> None:
 
 
 def plot_errors_vs_touches(res: Results, path: str | Path, n_random_touches: int = 3) -> Path:
-    """Paper Fig. 2: three panels (position m, rotation deg, ADI m) vs touches, mean +- std.
+    """Paper Fig. 2: three panels (position mm, rotation deg, ADI mm) vs touches, the median
+    with its IQR band per criterion (medians: a few diverged runs do not hide the typical one).
 
-    The touches before registration (``n_random_touches``, random) are shaded grey.
+    The touches before the paper agents' registration (``n_random_touches``) are shaded grey.
     """
     import matplotlib
 
@@ -259,23 +276,22 @@ def plot_errors_vs_touches(res: Results, path: str | Path, n_random_touches: int
 
     colors, labels = _colors(res.criteria), _plot_labels(res)
     panels = (
-        ("pos_err_m", "icp_pos_err_m", "position error (m)"),
-        ("rot_err_deg", "icp_rot_err_deg", "rotation error (deg)"),
-        ("adi_m", "icp_adi_m", "ADI (m)"),
+        ("pos_err_m", "icp_pos_err_m", "position error (mm)", 1e3),
+        ("rot_err_deg", "icp_rot_err_deg", "rotation error (deg)", 1.0),
+        ("adi_m", "icp_adi_m", "ADI (mm)", 1e3),
     )
     icp = _pooled_icp(res)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), constrained_layout=True)
     t = res.touches
-    for ax, (metric, icp_metric, ylabel) in zip(axes, panels, strict=True):
+    for ax, (metric, icp_metric, ylabel, scale) in zip(axes, panels, strict=True):
         for c in res.criteria:
-            x = res.data[c][metric]
-            mean, std = np.nanmean(x, axis=0), np.nanstd(x, axis=0)
-            ax.plot(t, mean, color=colors[c], lw=1.8, label=labels[c])
-            # linear axis from 0: a log axis cannot show mean - std < 0, which heavy tails give
-            ax.fill_between(t, mean - std, mean + std, color=colors[c], alpha=0.06, lw=0)
-        ax.plot(t, np.nanmean(icp[icp_metric], axis=0), "k--", lw=1.5, label="ICP baseline")
+            q25, q50, q75 = scale * np.nanpercentile(res.data[c][metric], [25, 50, 75], axis=0)
+            ax.plot(t, q50, color=colors[c], lw=1.8, label=labels[c])
+            ax.fill_between(t, q25, q75, color=colors[c], alpha=0.08, lw=0)
+        ax.plot(t, scale * np.nanmedian(icp[icp_metric], axis=0), "k--", lw=1.5,
+                label="ICP baseline")  # fmt: skip
         if metric == "adi_m":
-            ax.axhline(SUCCESS_ADI_M, color="grey", ls=":", lw=1.2, label="1 cm")
+            ax.axhline(1e3 * SUCCESS_ADI_M, color="grey", ls=":", lw=1.2, label="1 cm")
         if n_random_touches > 0:
             ax.axvspan(t[0], n_random_touches + 0.5, color="0.85", alpha=0.5, lw=0)
         ax.set_xlabel("touches")
@@ -287,10 +303,11 @@ def plot_errors_vs_touches(res: Results, path: str | Path, n_random_touches: int
     h2, l2 = axes[2].get_legend_handles_labels()
     handles.append(h2[l2.index("1 cm")])
     labels.append("1 cm")
-    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6),
+               frameon=False)  # fmt: skip
     fig.suptitle(
-        f"Pose error vs touches, mean ± std over {len(res.runs)} runs (grey: the "
-        f"{n_random_touches} random touches before registration)"
+        f"Pose error vs touches, median and IQR over {len(res.runs)} runs (grey: the "
+        f"{n_random_touches} random touches before the paper agents register)"
     )
     return _save(fig, path)
 
@@ -308,7 +325,7 @@ def plot_adi_boxplots(res: Results, path: str | Path) -> Path:
     width = 0.8 / n
     fig, ax = plt.subplots(figsize=(max(7.0, 0.3 * n * len(cps) + 2.5), 5.0))
     for j, c in enumerate(res.criteria):
-        data = [v[np.isfinite(v)] for v in (res.at(c, "adi_m", t) for t in cps)]
+        data = [1e3 * v[np.isfinite(v)] for v in (res.at(c, "adi_m", t) for t in cps)]
         pos = np.arange(len(cps)) + (j - (n - 1) / 2) * width
         bp = ax.boxplot(data, positions=pos, widths=0.9 * width, patch_artist=True, showfliers=True)
         for box in bp["boxes"]:
@@ -318,12 +335,12 @@ def plot_adi_boxplots(res: Results, path: str | Path) -> Path:
         for fl in bp["fliers"]:
             fl.set(marker=".", markeredgecolor=colors[c], markersize=5)
         ax.plot([], [], "s", color=colors[c], markersize=9, label=labels[c])
-    ax.axhline(SUCCESS_ADI_M, color="grey", ls=":", lw=1.2, label="1 cm")
+    ax.axhline(1e3 * SUCCESS_ADI_M, color="grey", ls=":", lw=1.2, label="1 cm")
     ax.set_xticks(np.arange(len(cps)), [str(t) for t in cps])
     ax.set_xlim(-0.5, len(cps) - 0.5)
     _plain_log_ticks(ax)
     ax.set_xlabel("touches")
-    ax.set_ylabel("ADI (m)")
+    ax.set_ylabel("ADI (mm)")
     ax.grid(True, axis="y", which="both", alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax.set_title(f"ADI per criterion at increasing touches ({len(res.runs)} runs, log scale)")
@@ -341,7 +358,9 @@ def _save(fig, path: str | Path) -> Path:
     return path
 
 
-def write_report(out_dir: str | Path, diameter: float, n_random_touches: int = 3) -> Results:
+def write_report(
+    out_dir: str | Path, diameter: float, n_random_touches: int = 3, preset: str | None = None
+) -> Results:
     """Write ``summary.md`` and ``plots/*.png`` under ``out_dir`` from ``out_dir/results.csv``.
 
     Args:
@@ -354,7 +373,7 @@ def write_report(out_dir: str | Path, diameter: float, n_random_touches: int = 3
     """
     out = Path(out_dir)
     res = load_results(out / "results.csv")
-    (out / "summary.md").write_text(summary_markdown(res, diameter, n_random_touches))
+    (out / "summary.md").write_text(summary_markdown(res, diameter, n_random_touches, preset))
     plot_errors_vs_touches(res, out / "plots" / "errors_vs_touches.png", n_random_touches)
     plot_adi_boxplots(res, out / "plots" / "adi_boxplots.png")
     return res

@@ -37,8 +37,11 @@ CSV_COLUMNS = (
     "icp_pos_err_m",
     "icp_rot_err_deg",
     "icp_adi_m",
+    "rot_nees",
 )
-"""Columns of ``results.csv``, in order (DESIGN.md §2, then the ICP baseline extras)."""
+"""Columns of ``results.csv``, in order: the design's columns, the ICP baseline extras, then
+``rot_nees``, the normalized estimation error squared eᵀ P⁻¹ e of the rotation (e the body-frame
+rotation vector log(R̂ᵀ R), P the agent's covariance of it; 3 on average when consistent)."""
 
 CRITERIA = AGENT_NAMES
 """Every criterion name an episode accepts (``random`` = :class:`agents.RandomAgent`)."""
@@ -54,6 +57,9 @@ class RolloutSettings:
     Attributes:
         object: bundled object name or path to a mesh file (the env's ``object``).
         noise_std: contact-point noise, standard deviation per axis (m); env and filter.
+        prior_translation_range, prior_rotation_range_deg, tip_radius: the env's prior offsets
+            (m, deg) and probe tip (m), also given to the agents (:mod:`agents.config`).
+        preset: the paper agents' preset, a key of :data:`agents.config.PRESETS`.
         touches: touches per episode (the env's episode length).
         candidates: candidate rays per decision.
         n_random_touches: random touches before registration starts (paper: 3).
@@ -65,6 +71,10 @@ class RolloutSettings:
 
     object: str = "bunny"
     noise_std: float = 0.005
+    prior_translation_range: float = 0.05
+    prior_rotation_range_deg: float = 30.0
+    tip_radius: float = 0.004
+    preset: str = "default"
     touches: int = 30
     candidates: int = 500
     n_random_touches: int = 3
@@ -86,6 +96,10 @@ class RolloutSettings:
             raise ValueError(f"noise_std must be a positive length in m, got {self.noise_std!r}")
         if not (math.isfinite(self.fps) and self.fps > 0):
             raise ValueError(f"fps must be a positive frame rate, got {self.fps!r}")
+        from agents.config import get_preset
+
+        get_preset(self.preset)
+        self.env_settings()  # validates the ranges and the tip radius
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -95,19 +109,35 @@ class RolloutSettings:
         return {
             "object": self.object,
             "noise_std": self.noise_std,
+            "prior_translation_range": self.prior_translation_range,
+            "prior_rotation_range_deg": self.prior_rotation_range_deg,
+            "tip_radius": self.tip_radius,
             "render_mode": "rgb_array" if render else None,
             "width": self.width,
             "height": self.height,
             "max_episode_steps": self.touches,
         }
 
-    def agent_kwargs(self) -> dict:
-        """Keyword arguments of :func:`agents.make_agent` (besides name, mesh and rng)."""
-        return {
-            "n_candidates": self.candidates,
-            "n_random_touches": self.n_random_touches,
-            "noise_std": self.noise_std,
-        }
+    def env_settings(self):
+        """The :class:`agents.config.EnvSettings` the agents are told."""
+        from agents.config import EnvSettings
+
+        return EnvSettings(
+            self.noise_std, self.tip_radius, self.prior_translation_range,
+            self.prior_rotation_range_deg,
+        )  # fmt: skip
+
+    def agent_kwargs(self, criterion: str = "random") -> dict:
+        """Keyword arguments of :func:`agents.make_agent` for ``criterion`` (besides name, mesh
+        and rng): the preset's for the paper agents, the env's settings for the belief agents."""
+        from agents import BELIEF_AGENTS
+        from agents.config import belief_agent_kwargs, get_preset
+
+        env = self.env_settings()
+        if criterion in BELIEF_AGENTS:
+            return {"n_candidates": self.candidates} | belief_agent_kwargs(env)
+        preset = get_preset(self.preset).touch_agent_kwargs(env)
+        return {"n_candidates": self.candidates, "n_random_touches": self.n_random_touches} | preset
 
 
 @dataclass(frozen=True)
@@ -147,6 +177,21 @@ def metric_points(mesh, n: int) -> np.ndarray:
     rng = np.random.default_rng(METRIC_POINTS_SEED)
     points, _ = trimesh.sample.sample_surface(mesh, n, seed=rng)
     return np.asarray(points, dtype=np.float64)
+
+
+def rotation_nees(agent, T_gt: np.ndarray) -> float:
+    """eᵀ P⁻¹ e of the agent's rotation estimate: e = log(R̂ᵀ R) (3,) rad (body frame), P =
+    ``agent.rotation_covariance()`` (3, 3) rad²; NaN if P is not positive definite."""
+    from scipy.spatial.transform import Rotation
+
+    e = Rotation.from_matrix(agent.estimate[:3, :3].T @ T_gt[:3, :3]).as_rotvec()
+    P = agent.rotation_covariance()
+    try:
+        L = np.linalg.cholesky(P)
+    except np.linalg.LinAlgError:
+        return float("nan")
+    z = np.linalg.solve(L, e)  # L z = e, so zᵀz = eᵀ P⁻¹ e
+    return float(z @ z)
 
 
 class EpisodeHooks(Protocol):
@@ -194,7 +239,7 @@ class EpisodeRunner:
 
         if criterion not in self._agents:
             self._agents[criterion] = make_agent(
-                criterion, self.mesh, rng, **self.settings.agent_kwargs()
+                criterion, self.mesh, rng, **self.settings.agent_kwargs(criterion)
             )
         return self._agents[criterion]
 
@@ -250,6 +295,7 @@ class EpisodeRunner:
                 "icp_pos_err_m": icp_pos,
                 "icp_rot_err_deg": icp_rot,
                 "icp_adi_m": icp_adi,
+                "rot_nees": rotation_nees(agent, T_gt),
             }
             rows.append(row)
             if hooks is not None:

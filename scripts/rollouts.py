@@ -20,13 +20,22 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tqdm import tqdm  # noqa: E402
 
-from agents.batch import BatchConfig, default_workers, run_batch  # noqa: E402
+from agents.batch import BatchConfig, default_workers, run_batch, run_objects  # noqa: E402
+from agents.config import PRESETS  # noqa: E402
 from agents.rollout import CRITERIA, RolloutSettings  # noqa: E402
 
 
+class _Formatter(argparse.RawTextHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """The docstring as written, and every option's default."""
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--criteria", default=",".join(CRITERIA), help="comma-separated criteria")
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=_Formatter)
+    p.add_argument(
+        "--criteria",
+        default=",".join(CRITERIA),
+        help=f"comma-separated, from {', '.join(CRITERIA)}",
+    )
     p.add_argument("--runs", type=int, default=6, help="paired runs per criterion")
     p.add_argument("--touches", type=int, default=30, help="touches per episode")
     p.add_argument("--candidates", type=int, default=500, help="candidate rays per decision")
@@ -35,17 +44,28 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=ROOT / "runs" / "demo", help="output folder")
     p.add_argument("--videos", type=int, default=1, help="videos per criterion (runs 0..K-1)")
     p.add_argument("--seed", type=int, default=0, help="base seed of the paired runs")
-    p.add_argument("--object", default="bunny", help="bundled object name or mesh path")
+    p.add_argument(
+        "--object",
+        default="bunny",
+        help="bundled object name or mesh path; several, comma-separated, run one batch each "
+        "into OUT/<name>/ and write OUT/summary.md with the answer table of every object",
+    )
+    p.add_argument("--preset", choices=sorted(PRESETS), default="default",
+                   help="the paper agents' settings (agents/config.py)")  # fmt: skip
     p.add_argument("--noise-std", type=float, default=0.005, help="contact noise std per axis (m)")
     return p.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
+    objects = [o.strip() for o in args.object.split(",") if o.strip()]
     try:
+        if not objects:
+            raise ValueError(f"--object {args.object!r}: expected one or more object names")
         settings = RolloutSettings(
-            object=args.object,
+            object=objects[0],
             noise_std=args.noise_std,
+            preset=args.preset,
             touches=args.touches,
             candidates=args.candidates,
         )
@@ -61,7 +81,7 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError as err:
         raise SystemExit(f"rollouts.py: error: {err}") from None
 
-    n = len(config.criteria) * (config.runs + config.videos)
+    n = len(objects) * len(config.criteria) * (config.runs + config.videos)
     with tqdm(total=n, unit="episode", desc="rollouts") as bar:
 
         def progress(done: int, total: int, job) -> None:
@@ -70,9 +90,16 @@ def main(argv: list[str] | None = None) -> None:
             )
             bar.update(1)
 
-        result = run_batch(config, args.out, progress=progress)
-    print((result.out_dir / "summary.md").read_text())
-    print(f"{result.episodes} episodes in {result.wall_s:.1f} s -> {result.out_dir}")
+        if len(objects) == 1:
+            result = run_batch(config, args.out, progress=progress)
+            out, episodes, wall = result.out_dir, result.episodes, result.wall_s
+        else:
+            results = run_objects(config, objects, args.out, progress=progress)
+            out = Path(args.out).resolve()
+            episodes = sum(r.episodes for r in results)
+            wall = sum(r.wall_s for r in results)
+    print((out / "summary.md").read_text())
+    print(f"{episodes} episodes in {wall:.1f} s -> {out}")
 
 
 if __name__ == "__main__":

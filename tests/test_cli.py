@@ -87,3 +87,30 @@ def test_rollouts_cli_end_to_end(tmp_path):
         pytest.skip(f"videos not checked, no GL backend for offscreen rendering: {no_gl}")
     for c in CRITERIA:
         assert (out / "videos" / f"{c}_run0.mp4").stat().st_size > 10_000
+
+
+def test_rollouts_cli_several_objects_and_the_paper_preset(tmp_path):
+    """--object a,b: one batch per object in OUT/<name>/, OUT/summary.md with both answers."""
+    out = tmp_path / "objects"
+    cmd = [sys.executable, str(ROOT / "scripts" / "rollouts.py"), "--criteria", "random,mi"]
+    cmd += ["--runs", "2", "--touches", "4", "--candidates", "60", "--workers", "1"]
+    cmd += ["--videos", "0", "--object", "block,bracket", "--preset", "paper", "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = (out / "summary.md").read_text()
+    assert "## block (2 paired runs x 4 touches)" in summary and "## bracket" in summary
+    for name in ("block", "bracket"):
+        cfg = json.loads((out / name / "config.json").read_text())
+        assert cfg["settings"]["object"] == name and cfg["settings"]["preset"] == "paper"
+        assert "Preset of the paper agents: `paper`" in (out / name / "summary.md").read_text()
+        assert cfg["agent_kwargs"]["hit_offset"] == 0.0
+        assert cfg["belief_agent_kwargs"]["rotation_range_deg"] == 30.0
+
+
+def test_rollouts_help_lists_defaults_and_names():
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "rollouts.py"), "--help"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0
+    assert "mi_random" in proc.stdout and "(default: 500)" in proc.stdout

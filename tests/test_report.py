@@ -57,6 +57,7 @@ def synthetic_csv(path, criteria=CRITERIA, runs=6, touches=30, final_adi=None, s
                             "icp_pos_err_m": 1.5 * adi[k],
                             "icp_rot_err_deg": 400 * adi[k],
                             "icp_adi_m": 1.5 * adi[k],
+                            "rot_nees": 3.0,
                         }
                     )
     return adi_all

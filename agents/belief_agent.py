@@ -1,0 +1,235 @@
+"""The ``mi`` agent: a pose-hypothesis belief, touches chosen by expected information.
+
+Per episode (same protocol as :class:`agents.agent.TouchAgent`)::
+
+    agent.reset(obs)            # K hypotheses from the prior's support about obs["prior_pose"]
+    action = agent.act()        # the candidate ray of largest I(Z; K) (agents.information)
+    agent.observe(obs)          # every touch reweighs the belief: contact point, normal, or miss
+    T_hat = agent.estimate      # the belief's best pose, refined by TIQF on the contacts
+
+* Belief: :class:`agents.belief.PoseBelief` (misses and free space count from the first touch on,
+  so there is no random phase).
+* Choice ``"mi"``: candidates from the same :class:`agents.candidates.BoxRaySampler` at the
+  estimate as every agent; the outcome each of ``n_plan`` hypotheses (systematic draws by weight)
+  predicts on each candidate comes from one embree call; the ray of largest I(Z; K) wins (first
+  maximum). Choice ``"random"`` (agent ``mi_random``): a random candidate that hits the estimate,
+  exactly as :class:`agents.RandomAgent` chooses, so the report separates what the belief gives
+  from what the choice of touch gives.
+* Estimate: the hypothesis of highest likelihood; once ``min_tiqf_points`` contacts are known,
+  TIQF (no restarts: the belief already chose the basin) re-registers all contacts from it, and
+  the estimate is whichever of the two the full touch likelihood prefers.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from agents.belief import PoseBelief, SensorModel, offsets_to_poses, tip_travel
+from agents.candidates import BoxRaySampler
+from agents.information import touch_information
+from agents.planner import RayCaster, hypothetical_contacts
+from tiqf import TIQF
+from tiqf.quaternion import pose_to_matrix
+
+CHOICES = ("mi", "random")
+
+
+class BeliefAgent:
+    """Pose-hypothesis belief + expected-information (or random) touches + TIQF refinement.
+
+    Args:
+        object_mesh: the object's reference surface, object frame (m).
+        choice: ``"mi"`` (expected information) or ``"random"`` (a random hit at the estimate).
+        rng: the agent's only source of randomness (None: a fresh generator).
+        n_candidates: candidate rays per decision.
+        n_hypotheses: K, hypotheses of the belief; n_plan: hypotheses scored per decision.
+        noise_std: contact noise std per axis (m), as the env's ``noise_std``.
+        tip_radius: the probe tip's radius (m), as the env's ``tip_radius``.
+        translation_range, rotation_range_deg: the prior's support (m, deg per Euler axis),
+            as the env's ``prior_translation_range`` and ``prior_rotation_range_deg``.
+        min_tiqf_points: contacts before TIQF refines the belief's best pose.
+        n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
+        belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
+    """
+
+    def __init__(
+        self,
+        object_mesh: trimesh.Trimesh,
+        choice: str = "mi",
+        rng: np.random.Generator | None = None,
+        n_candidates: int = 500,
+        *,
+        n_hypotheses: int = 500,
+        n_plan: int = 64,
+        noise_std: float = 0.005,
+        tip_radius: float = 0.004,
+        translation_range: float = 0.05,
+        rotation_range_deg: float = 30.0,
+        min_tiqf_points: int = 4,
+        estimator: str = "mean",
+        plan_sigma: float = 1.0,
+        plan_jitter: float = 0.0,
+        hit_offset: float = 0.01,
+        n_model_points: int = 20000,
+        belief_kwargs: dict | None = None,
+    ) -> None:
+        if not isinstance(object_mesh, trimesh.Trimesh):
+            raise ValueError(f"object_mesh must be a trimesh.Trimesh, got {type(object_mesh)!r}")
+        if choice not in CHOICES:
+            raise ValueError(f"choice must be one of {CHOICES}, got {choice!r}")
+        for name, value, low in (("n_candidates", n_candidates, 1), ("n_plan", n_plan, 1),
+                                 ("min_tiqf_points", min_tiqf_points, 3)):  # fmt: skip
+            if not isinstance(value, int | np.integer) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if rng is not None and not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a np.random.Generator or None, got {type(rng)!r}")
+        self.criterion = "mi" if choice == "mi" else "mi_random"
+        self.choice = choice
+        self.rng = np.random.default_rng() if rng is None else rng
+        self.mesh = object_mesh.copy()
+        self.n_candidates, self.n_plan = int(n_candidates), int(n_plan)
+        self.min_tiqf_points = int(min_tiqf_points)
+        self.estimator = estimator
+        self.plan_sigma, self.plan_jitter = float(plan_sigma), float(plan_jitter)
+        self.hit_offset = float(hit_offset)
+        self.tiqf_wins = 0
+        self.sensor = SensorModel(noise_std=float(noise_std), tip_radius=float(tip_radius))
+        self.caster = RayCaster(self.mesh)
+        self.sampler = BoxRaySampler(self.mesh.bounds)
+        self.belief = PoseBelief(
+            self.caster, self.sensor, n_hypotheses,
+            translation_range=float(translation_range),
+            rotation_range=float(np.deg2rad(rotation_range_deg)),
+            **(belief_kwargs or {}),
+        )  # fmt: skip
+        model_points, _ = trimesh.sample.sample_surface_even(
+            self.mesh, n_model_points, seed=np.random.default_rng(0)
+        )
+        self.filter = TIQF(np.asarray(model_points), np.eye(4), noise_std=noise_std, restarts=0)
+        self._estimate: np.ndarray | None = None
+        self._points = np.empty((0, 3))
+        self._last_action: np.ndarray | None = None
+        self.last_decision: dict | None = None
+        self.last_decide_ms = float("nan")
+        self.last_update_ms = float("nan")
+
+    # ------------------------------------------------------------------ episode protocol
+    def reset(self, obs: dict, rng: np.random.Generator | None = None) -> None:
+        """Start an episode from ``obs["prior_pose"]`` (7,); ``rng`` replaces the agent's."""
+        if rng is not None:
+            if not isinstance(rng, np.random.Generator):
+                raise ValueError(f"rng must be a np.random.Generator, got {type(rng)!r}")
+            self.rng = rng
+        if "prior_pose" not in obs:
+            raise ValueError(f"obs must contain 'prior_pose', got keys {sorted(obs)}")
+        prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
+        self.belief.reset(prior, self.rng)
+        self._estimate = prior
+        self._points = np.empty((0, 3))
+        self._last_action = None
+        self.last_decision = None
+        self.last_decide_ms = self.last_update_ms = float("nan")
+
+    def act(self) -> np.ndarray:
+        """Choose the next ray: (6,) float64 ``[origin (3) world m, unit direction (3)]``."""
+        T = self.estimate
+        start = time.perf_counter()
+        rays = self.sampler.sample(T, self.n_candidates, self.rng)  # (C, 6)
+        hits = hypothetical_contacts(self.caster, rays, T, 0.3, self.hit_offset)
+        hit = np.flatnonzero(np.isfinite(hits[:, 0]))
+        pool = hit if hit.size else np.arange(len(rays))
+        if self.choice == "mi":
+            scores = np.full(len(rays), -np.inf)
+            scores[pool] = self.information(rays[pool])
+            index = int(np.argmax(scores))  # first maximum: deterministic ties
+        else:
+            scores = np.full(len(rays), -np.inf)
+            index = int(pool[self.rng.integers(len(pool))])
+        self.last_decide_ms = 1e3 * (time.perf_counter() - start)
+        self.last_decision = {"candidates": rays, "scores": scores, "chosen": index,
+                              "decide_ms": self.last_decide_ms}  # fmt: skip
+        self._last_action = rays[index].copy()
+        return rays[index].copy()
+
+    def information(self, rays: np.ndarray) -> np.ndarray:
+        """I(Z; K) (C,) nats of candidate rays (C, 6) over ``n_plan`` hypotheses drawn by weight."""
+        b = self.belief
+        w = b.weights
+        if b.K > self.n_plan:  # systematic draws by weight: equal weights, duplicates add up
+            positions = (self.rng.uniform() + np.arange(self.n_plan)) / self.n_plan
+            pick = np.minimum(np.searchsorted(np.cumsum(w), positions), b.K - 1)
+            poses, w = b.poses[pick], np.full(self.n_plan, 1.0 / self.n_plan)
+            theta = b.theta[pick]
+        else:
+            poses, theta = b.poses, b.theta
+        if self.plan_jitter > 0.0:
+            spread = np.sqrt(b.weights @ (b.theta - b.weights @ b.theta) ** 2)
+            theta = theta + self.rng.standard_normal(theta.shape) * self.plan_jitter * spread
+            poses = offsets_to_poses(b.prior, theta)
+        travel, cos_inc = tip_travel(self.caster, rays, poses, self.sensor.tip_radius)
+        # The likelihood sees a contact's distance from each surface, i.e. a shift along the ray
+        # times cos θ: compare predictions in that coordinate (mean cos θ of the ray's hits).
+        hit = np.isfinite(travel)
+        cos_ray = np.where(hit, cos_inc, 0.0).sum(axis=0) / np.maximum(hit.sum(axis=0), 1)
+        return touch_information(travel * cos_ray, w, self.plan_sigma * self.sensor.std)
+
+    def observe(self, obs: dict) -> None:
+        """Update the belief with the touch just made; refine the estimate with TIQF."""
+        if self._estimate is None:
+            raise ValueError("call reset(obs) before observe()")
+        if "contact" not in obs or "point" not in obs:
+            raise ValueError(f"obs must contain 'contact' and 'point', got keys {sorted(obs)}")
+        if self._last_action is None:
+            raise ValueError("observe() must follow act(): the belief needs the touch's ray")
+        start = time.perf_counter()
+        contact = int(obs["contact"]) == 1
+        point = np.asarray(obs["point"], dtype=np.float64).reshape(3)
+        normal = np.asarray(obs.get("normal", np.zeros(3)), dtype=np.float64).reshape(3)
+        if contact and not np.all(np.isfinite(point)):
+            raise ValueError(f"obs['point'] must be a finite (3,) world point, got {point!r}")
+        self.belief.update(self._last_action, contact, point, normal, self.rng)
+        self._last_action = None
+        if contact:
+            self._points = np.vstack([self._points, point])
+        self._estimate = self._refine()
+        self.last_update_ms = 1e3 * (time.perf_counter() - start)
+
+    def _refine(self) -> np.ndarray:
+        """The belief's best pose, or TIQF's registration from it if the likelihood prefers it."""
+        if len(self._points) == 0:
+            return self.belief.prior.copy()  # nothing touched: the support's centre
+        best = self.belief.best() if self.estimator == "best" else self.belief.mode_mean()
+        if len(self._points) < self.min_tiqf_points:
+            return best
+        self.filter.reset(best)
+        refined = self.filter.update(self._points)
+        ll = self.belief.log_posterior(np.stack([best, refined]))
+        self.tiqf_wins += ll[1] > ll[0]
+        return refined if ll[1] > ll[0] else best
+
+    # ------------------------------------------------------------------ state
+    @property
+    def estimate(self) -> np.ndarray:
+        """Current (4, 4) T_world_object."""
+        if self._estimate is None:
+            raise ValueError("call reset(obs) before act(), observe() or estimate")
+        return self._estimate.copy()
+
+    @property
+    def points(self) -> np.ndarray:
+        """(k, 3) contact points so far (world, m)."""
+        return self._points.copy()
+
+    def rotation_covariance(self) -> np.ndarray:
+        """(3, 3) covariance (rad²) of the body-frame rotation error vector log(R̂ᵀ R) about the
+        estimate, from the belief's hypotheses."""
+        return self.belief.rotation_covariance(self.estimate)
+
+
+def rotation_error_vector(T_est: np.ndarray, T_true: np.ndarray) -> np.ndarray:
+    """(3,) body-frame rotation vector log(R̂ᵀ R) (rad) of the estimate's error."""
+    return Rotation.from_matrix(T_est[:3, :3].T @ T_true[:3, :3]).as_rotvec()

@@ -1,0 +1,130 @@
+"""PoseBelief and its touch likelihood, on the bundled bunny with synthetic touches (no MuJoCo)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agents.belief import PoseBelief, SensorModel, offsets_to_poses, touch_log_likelihood
+from agents.planner import RayCaster
+from envs.objects import resolve_object
+
+MESH = resolve_object("bunny").reference_mesh
+
+
+@pytest.fixture(scope="module")
+def caster():
+    return RayCaster(MESH)
+
+
+def _belief(caster, k=200, seed=0):
+    b = PoseBelief(caster, SensorModel(), n_hypotheses=k)
+    b.reset(np.eye(4), np.random.default_rng(seed))
+    return b
+
+
+def test_offsets_to_poses_inverts_the_envs_prior_offset():
+    from scipy.spatial.transform import Rotation
+
+    prior = np.eye(4)
+    prior[:3, :3] = Rotation.from_euler("xyz", [0.1, -0.2, 0.3]).as_matrix()
+    prior[:3, 3] = [0.01, -0.02, 0.03]
+    theta = np.array([[0.01, 0.02, -0.03, 0.2, -0.1, 0.05]])
+    T = offsets_to_poses(prior, theta)[0]
+    # the env: R_prior = R(e) R_true, t_prior = t_true + d
+    R_e = Rotation.from_euler("xyz", theta[0, 3:]).as_matrix()
+    np.testing.assert_allclose(R_e @ T[:3, :3], prior[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(T[:3, 3] + theta[0, :3], prior[:3, 3], atol=1e-15)
+
+
+def test_hypotheses_fill_the_priors_support(caster):
+    b = PoseBelief(caster, SensorModel(), 400, translation_range=0.03, rotation_range=0.4)
+    b.reset(np.eye(4), np.random.default_rng(1))
+    assert np.all(np.abs(b.theta[:, :3]) <= 0.03) and np.all(np.abs(b.theta[:, 3:]) <= 0.4)
+    assert np.abs(b.theta[:, :3]).max() > 0.025  # uniform over the box, not concentrated
+    np.testing.assert_allclose(b.weights.sum(), 1.0)
+
+
+def test_a_miss_removes_the_hypotheses_the_ray_would_hit(caster):
+    b = _belief(caster)
+    ray = np.array([0.0, 0.0, 0.5, 0.0, 0.0, -1.0])  # straight down through the origin
+    d, _ = caster.cast_poses_travel(ray[None], b.poses)
+    hit = np.isfinite(d[:, 0])
+    assert hit.any() and (~hit).any()
+    w0 = b.weights.copy()
+    b.update(ray, False, np.zeros(3), np.zeros(3), np.random.default_rng(0))
+    eps = b.sensor.miss_eps
+    if b.resamples == 0:
+        ratio = b.weights / w0
+        np.testing.assert_allclose(ratio[hit] / ratio[~hit][0], eps, rtol=1e-9)
+    # whatever was resampled: the hypotheses the ray hits keep at most ~eps of the mass
+    d_after, _ = caster.cast_poses_travel(ray[None], b.poses)
+    mass_hit = b.weights[np.isfinite(d_after[:, 0])].sum()
+    assert mass_hit < 10 * eps * hit.mean() / max(1 - hit.mean(), 1e-3)
+    assert np.all(np.isfinite(b.weights)) and np.isclose(b.weights.sum(), 1.0)
+
+
+def test_a_contact_far_from_a_surface_lowers_that_hypothesis(caster):
+    poses = offsets_to_poses(
+        np.eye(4), np.array([[0.0] * 6, [0, 0.03, 0, 0, 0, 0]])
+    )  # 3 cm along y
+    ray = np.array([[0.0, -0.5, 0.0, 0.0, 1.0, 0.0]])
+    d, _ = caster.cast_poses_travel(ray, poses[:1])
+    point = ray[0, :3] + d[0, 0] * ray[0, 3:]  # on the surface of pose 0
+    ll = touch_log_likelihood(
+        caster, _belief(caster).surface, ray, np.array([True]), point[None], np.zeros((1, 3)),
+        poses, SensorModel(),
+    )  # fmt: skip
+    assert ll[0, 0] > ll[1, 0] + 5.0  # pose 1 is 3 cm back along the ray: its surface is far
+
+
+def test_likelihood_of_many_touches_is_the_sum_of_single_ones(caster):
+    b = _belief(caster, k=50)
+    rng = np.random.default_rng(3)
+    rays = np.array([[0, 0, 0.5, 0, 0, -1.0], [0.5, 0, 0.02, -1.0, 0, 0], [0, 0.5, 0.3, 0, -1, 0]])
+    contact = np.array([True, True, False])
+    points = np.array([[0, 0, 0.09], [0.07, 0, 0.02], [0, 0, 0]]) + rng.normal(0, 0.001, (3, 3))
+    normals = np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 0, 0]])
+    args = (caster, b.surface)
+    joint = touch_log_likelihood(*args, rays, contact, points, normals, b.poses, b.sensor)
+    for j in range(3):
+        one = touch_log_likelihood(
+            *args, rays[j : j + 1], contact[j : j + 1], points[j : j + 1], normals[j : j + 1],
+            b.poses, b.sensor,
+        )  # fmt: skip
+        np.testing.assert_allclose(joint[:, j], one[:, 0])
+    assert np.all(np.isfinite(joint))
+
+
+def test_updates_are_seeded_and_keep_weights_normalized(caster):
+    truth = offsets_to_poses(np.eye(4), np.array([[0.02, -0.01, 0.01, 0.2, 0.1, -0.2]]))[0]
+    rays = np.array([[0, 0, 0.5, 0, 0, -1.0], [0.5, 0.01, 0.02, -1, 0, 0], [0.01, 0.5, 0, 0, -1, 0],
+                     [-0.5, 0, 0.03, 1, 0, 0], [0, -0.5, 0.01, 0, 1, 0]])  # fmt: skip
+
+    def run(seed):
+        b = _belief(caster, k=150, seed=seed)
+        rng = np.random.default_rng(seed + 1)
+        for ray in rays:
+            d, cos = caster.cast_poses_travel(ray[None], truth[None])
+            hit = bool(np.isfinite(d[0, 0]))
+            p = ray[:3] + d[0, 0] * ray[3:] if hit else np.zeros(3)
+            b.update(ray, hit, p + rng.normal(0, 0.005, 3), np.zeros(3), rng)
+            assert np.all(np.isfinite(b.log_w)) and np.isclose(b.weights.sum(), 1.0)
+        return b
+
+    a, b = run(0), run(0)
+    np.testing.assert_array_equal(a.theta, b.theta)
+    np.testing.assert_array_equal(a.log_w, b.log_w)
+    assert not np.array_equal(run(5).theta, a.theta)
+    assert a.resamples > 0  # five contacts concentrate the belief: resample-move ran
+    err = np.linalg.norm(a.mode_mean()[:3, 3] - truth[:3, 3])
+    assert err < 0.02  # translation of the mode within 2 cm after five noisy contacts
+
+
+def test_bad_arguments_raise(caster):
+    with pytest.raises(ValueError, match="n_hypotheses"):
+        PoseBelief(caster, SensorModel(), n_hypotheses=1)
+    with pytest.raises(ValueError, match="miss_eps"):
+        SensorModel(miss_eps=0.0)
+    with pytest.raises(ValueError, match="rotation_range"):
+        PoseBelief(caster, SensorModel(), rotation_range=4.0)

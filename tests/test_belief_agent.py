@@ -1,0 +1,84 @@
+"""The belief agents `mi` and `mi_random`: protocol, determinism, and that choosing pays off."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agents import BeliefAgent, make_agent
+from agents.comparison import touches_to_stay
+from agents.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
+from envs.objects import resolve_object
+
+MESH = resolve_object("bunny").reference_mesh
+PRIOR = {"prior_pose": np.array([0.01, -0.02, 0.0, 1.0, 0.0, 0.0, 0.0])}
+
+
+@pytest.fixture(scope="module")
+def mi_agent():
+    return make_agent("mi", MESH, np.random.default_rng(0), n_candidates=80, n_hypotheses=100)
+
+
+def test_make_agent_builds_both_belief_agents(mi_agent):
+    assert isinstance(mi_agent, BeliefAgent) and mi_agent.criterion == "mi"
+    control = make_agent("mi_random", MESH, np.random.default_rng(0), n_candidates=20)
+    assert control.criterion == "mi_random" and control.choice == "random"
+
+
+def test_protocol_and_valid_actions(mi_agent):
+    mi_agent.reset(PRIOR, rng=np.random.default_rng(1))
+    np.testing.assert_allclose(mi_agent.estimate[:3, 3], PRIOR["prior_pose"][:3])
+    action = mi_agent.act()
+    assert action.shape == (6,) and np.all(np.abs(action[:3]) < 0.5)
+    assert np.linalg.norm(action[3:]) == pytest.approx(1.0)
+    assert np.isfinite(mi_agent.last_decision["scores"]).any()
+    mi_agent.observe({"contact": 0, "point": np.zeros(3), "normal": np.zeros(3)})
+    assert mi_agent.estimate.shape == (4, 4) and np.isfinite(mi_agent.last_update_ms)
+    with pytest.raises(ValueError, match="follow act"):
+        mi_agent.observe({"contact": 0, "point": np.zeros(3)})
+    assert np.all(np.linalg.eigvalsh(mi_agent.rotation_covariance()) >= 0.0)
+
+
+def test_same_rng_same_choices():
+    def actions(seed):
+        agent = make_agent("mi", MESH, np.random.default_rng(seed), n_candidates=50,
+                           n_hypotheses=80)  # fmt: skip
+        agent.reset(PRIOR)
+        out = []
+        for k in range(3):
+            out.append(agent.act())
+            p = out[-1][:3] + 0.2 * out[-1][3:]
+            agent.observe({"contact": k % 2, "point": p, "normal": -out[-1][3:]})
+        return np.array(out)
+
+    np.testing.assert_array_equal(actions(4), actions(4))
+    assert not np.array_equal(actions(4), actions(5))
+
+
+def test_bad_arguments_raise():
+    with pytest.raises(ValueError, match="choice"):
+        BeliefAgent(MESH, choice="entropy")
+    with pytest.raises(ValueError, match="n_plan"):
+        BeliefAgent(MESH, n_plan=0)
+    agent = BeliefAgent(MESH, n_candidates=10, n_hypotheses=20)
+    with pytest.raises(ValueError, match="reset"):
+        agent.act()
+
+
+def test_mi_needs_fewer_touches_to_1cm_than_random_on_fixed_seeds():
+    """Statistical check on 6 paired runs of the real env (bunny, paper setup, 10 touches)."""
+    settings = RolloutSettings(touches=10, candidates=200)
+    runner = EpisodeRunner(settings)
+    reach = {}
+    try:
+        for name in ("mi", "random"):
+            adi = np.array([
+                [row["adi_m"] for row in runner.run(EpisodeSpec(name, r, run_seed(7, r)))]
+                for r in range(6)
+            ])  # fmt: skip
+            stay = touches_to_stay(adi, np.arange(1, 11), 0.01)
+            reach[name] = np.where(np.isfinite(stay), stay, 11)
+    finally:
+        runner.close()
+    assert reach["mi"].mean() < reach["random"].mean() - 2.0, reach
+    assert np.sum(reach["mi"] <= reach["random"]) >= 5, reach

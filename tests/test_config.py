@@ -1,0 +1,45 @@
+"""Presets of the agents' settings (agents.config) and the settings the harness passes on."""
+
+from __future__ import annotations
+
+import pytest
+
+from agents.config import PRESETS, EnvSettings, belief_agent_kwargs, get_preset
+from agents.rollout import RolloutSettings
+
+
+def test_default_preset_derives_the_thresholds_from_the_env():
+    paper_env = EnvSettings()
+    kw = PRESETS["default"].touch_agent_kwargs(paper_env)
+    assert kw["free_space_margin"] == pytest.approx(0.015)  # 3 σ at 5 mm: the old constant
+    assert kw["prior_max_deg"] == pytest.approx(60.0)  # 2 x 30°: the old constant
+    wide = PRESETS["default"].touch_agent_kwargs(EnvSettings(0.002, 0.004, 0.05, 45.0))
+    assert wide["free_space_margin"] == pytest.approx(0.006)
+    assert wide["prior_max_deg"] == pytest.approx(90.0)  # the ±45° Euler box reaches ~78°
+
+
+def test_paper_preset_adds_nothing():
+    kw = PRESETS["paper"].touch_agent_kwargs(EnvSettings())
+    assert kw["hit_offset"] == 0.0 and kw["min_incidence_cos"] == 0.0
+    assert kw["random_after_miss"] is False
+    assert kw["free_space_margin"] is None and kw["prior_max_deg"] is None
+    assert kw["tiqf_kwargs"] == {"restarts": 6, "restart_deg": 30.0, "prune_after": 5}
+
+
+def test_harness_passes_env_settings_to_every_agent():
+    s = RolloutSettings(prior_rotation_range_deg=20.0, tip_radius=0.005, preset="paper")
+    assert s.env_kwargs()["prior_rotation_range_deg"] == 20.0
+    assert s.env_kwargs()["tip_radius"] == 0.005
+    mi = s.agent_kwargs("mi")
+    assert mi == {"n_candidates": s.candidates} | belief_agent_kwargs(s.env_settings())
+    assert mi["rotation_range_deg"] == 20.0 and mi["tip_radius"] == 0.005
+    assert s.agent_kwargs("kl")["hit_offset"] == 0.0
+
+
+def test_unknown_preset_and_bad_settings_raise():
+    with pytest.raises(ValueError, match="preset"):
+        get_preset("icra")
+    with pytest.raises(ValueError, match="preset"):
+        RolloutSettings(preset="icra")
+    with pytest.raises(ValueError, match="tip_radius"):
+        EnvSettings(tip_radius=0.0)
