@@ -19,6 +19,16 @@ the tip radius and ``standoff``. Never on the object's true pose:
 So a touch's travel, duration and step count are a function of the ray, the search region and,
 for a contact, the travel at which the contact happened: nothing else about the true pose.
 
+*Blocked start.* The finger reaches its start pose moving along the ray (+direction). If its tip,
+at the ray origin, would overlap the object (an origin inside the object or closer to it than the
+tip radius: MuJoCo finds a contact there), the finger cannot get there: it comes from the nearest
+point behind the origin where the tip is clear (searched backwards in ``_ARRIVAL_STEP`` steps) and
+meets the surface on its way. The touch is then the same guarded move with the base placed at that
+point (the finger starts there at rest, at travel 0 of the slide); ``TouchResult.travel`` stays
+measured from the ray origin, so it is negative when the finger stopped before reaching it. The
+point, normal and force are MuJoCo's contact on the object, as for any touch. A tip clear at the
+origin (every origin farther than the tip radius from the collision hulls) is not affected at all.
+
 Contacts are MuJoCo's own (``data.contact``, ``mujoco.mj_contactForce``). MuJoCo places a contact
 midway between the penetrating surfaces (``dist`` < 0), so the object's surface point is
 ``pos - dist / 2 * n_out`` with ``n_out`` the object's outward normal; the reported point is that of
@@ -34,7 +44,8 @@ outside it, so the approach runs in chunks until the setpoint (which the finger 
 ``_GUARD`` of it and again once the finger is ``_GUARD`` past it, also inside the search region;
 in between the contacts are read after every step. The retract runs in chunks. The trajectory and
 every output are bit for bit those of plain single stepping (tested); the true geometry only
-changes the batching.
+changes the batching. (Where a blocked start begins is physics, not batching: MuJoCo's own
+collision test of the tip against the hulls, on a scratch ``MjData``.)
 """
 
 from __future__ import annotations
@@ -51,6 +62,7 @@ _SETTLE_TOL = 1e-3  # m: the retract ends once the finger is back within 1 mm of
 # m: slack of the contact ball, for the finger's discrete-time deviation from its setpoint (it lags
 # behind it; the critically damped servo does not overshoot) and one step of travel at 1 m/s.
 _GUARD = 5e-3
+_ARRIVAL_STEP = 1e-3  # m: step of the backward search for the clear start of a blocked start
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,7 +100,8 @@ class TouchResult:
         point: (3,) noise-free contact point on the object surface, world m (NaN if no contact).
         normal: (3,) unit outward surface normal, world (NaN if no contact).
         force: peak summed normal force during the approach (N).
-        travel: finger travel along the ray at the end of the approach (m).
+        travel: finger position along the ray at the end of the approach, from the ray origin
+            (m); negative if the finger met the object before reaching the origin (blocked start).
         sim_time: simulated duration of approach plus retract (s).
         steps: number of physics steps.
     """
@@ -158,6 +171,7 @@ class Probe:
         #: radius (m) of the contact ball about the object body's origin (batching only).
         tip_margin = float(model.geom_margin[self._tip])
         self.contact_radius = self.hull_radius + self.tip_radius + tip_margin
+        self._scratch = mujoco.MjData(model)  # tip overlap tests of a blocked start
 
     def _hull_radius(self) -> float:
         """Farthest vertex (m) of the object's collision geoms from its body origin + margin."""
@@ -211,6 +225,37 @@ class Probe:
         point = contact.pos - 0.5 * contact.dist * normal  # undo the mid-penetration placement
         return point, normal / np.linalg.norm(normal)
 
+    def _tip_overlaps(self, position: np.ndarray, direction: np.ndarray) -> bool:
+        """Whether MuJoCo finds a contact of the tip at slide travel 0 with the base at
+        ``position`` (3,) and +z along ``direction``: uses a scratch ``MjData`` only."""
+        m, d = self.model, self._scratch
+        d.qpos[:] = 0.0
+        d.mocap_pos[self._mocap] = position
+        mujoco.mju_quatZ2Vec(d.mocap_quat[self._mocap], direction)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        if not d.ncon:
+            return False
+        c = d.contact
+        return bool(np.any((c.geom1 == self._tip) | (c.geom2 == self._tip)))
+
+    def start_offset(self, origin: np.ndarray, direction: np.ndarray) -> float:
+        """Distance (m) behind ``origin`` at which the finger starts: 0 if the tip is clear at
+        the origin, else the nearest multiple of ``_ARRIVAL_STEP`` at which it is (blocked start,
+        see the module docstring)."""
+        center = self.model.body_pos[self._object_body]
+        if float(np.linalg.norm(origin - center)) > self.contact_radius:
+            return 0.0  # the tip cannot reach any hull from here
+        if not self._tip_overlaps(origin, direction):
+            return 0.0
+        # Beyond the chord of the contact ball (at most 2 contact_radius long) the tip is clear.
+        n_max = int(2.0 * self.contact_radius / _ARRIVAL_STEP) + 2
+        for k in range(1, n_max + 1):
+            back = k * _ARRIVAL_STEP
+            if not self._tip_overlaps(origin - back * direction, direction):
+                return back
+        return n_max * _ARRIVAL_STEP  # not reached: clear there by the contact ball
+
     def touch(
         self,
         origin: np.ndarray,
@@ -222,9 +267,14 @@ class Probe:
 
         ``on_frame`` (optional) is called at simulated times 0, frame_dt, 2 frame_dt, ... during the
         touch (the chunks stop there), e.g. to render a video frame; it must not change the physics.
-        Raises RuntimeError if MuJoCo raised a warning (unstable or overfull simulation).
+        If the tip cannot be at ``origin`` (blocked start, see the module docstring), the finger
+        starts at the nearest clear point behind it. Raises RuntimeError if MuJoCo raised a
+        warning (unstable or overfull simulation).
         """
         model, data, s = self.model, self.data, self.settings
+        back = self.start_offset(origin, direction)
+        if back:  # blocked start: the base goes where the finger can be
+            origin = origin - back * direction
         mujoco.mj_resetData(model, data)
         data.mocap_pos[self._mocap] = origin
         mujoco.mju_quatZ2Vec(data.mocap_quat[self._mocap], direction)
@@ -289,7 +339,7 @@ class Probe:
             # No contact can exist before the setpoint reaches the next threshold.
             ahead = [b for b in (s_in, c_in - _GUARD, s_end, limit) if b > act[0]]
             advance(max(int((min(ahead) - act[0]) / (speed * dt)), 1))
-        travel = float(qpos[0])
+        travel = float(qpos[0]) - back if back else float(qpos[0])  # from the ray origin
 
         # Retract.
         ctrl[0] = -s.approach_speed

@@ -65,10 +65,20 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     | 0-2 | ray origin x, y, z     | -0.5 | 0.5 | m (world) |
     | 3-5 | ray direction x, y, z  | -1   | 1   | any nonzero length (normalized) |
 
-    `ValueError` (naming the value) for: a wrong shape, a non-finite value, a zero direction, an
-    origin outside the workspace cube, or an origin inside the object (at its true pose, tested on
-    the reference surface). The Box contains such origins (the object is at an unknown pose, so the
-    valid set cannot be a fixed space); they make up vol(object) / 1 m³ of it, 0.08 % for the bunny.
+    Every action in the space is a touch. `ValueError` (naming the value) only for input outside
+    it: a wrong shape, a non-finite value, a zero direction, or an origin outside the workspace
+    cube.
+
+    *Blocked start*: the finger reaches its start pose moving along the ray. An origin inside the
+    object, or closer to it than `tip_radius` (MuJoCo would find the tip in contact at the start),
+    is a pose the finger cannot reach: it comes along the ray from the nearest point behind the
+    origin where the tip is clear (searched in 1 mm steps) and meets the object's surface on the
+    way. The step is that guarded move, the same as any touch: a contact on the true surface (or,
+    rarely, a graze below the force threshold, after which the finger goes on along the ray),
+    `travel` measured from the origin and so negative, `sim_time` from that start point (approach
+    + retract), reward `-sim_time`, the same obs and info keys. A robot commanded there would
+    observe exactly this; an error would instead reveal the true pose. An origin whose tip is clear
+    of the object runs unchanged.
 
     ## Observation Space
     `Dict`:
@@ -86,9 +96,9 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
 
     ## Info
     `object_pose` (7,) true pose [x, y, z, qw, qx, qy, qz]; `true_point` (3,) noise-free contact
-    point on the object surface (m, NaN if none); `travel` probe travel along the ray at the end of
-    the approach (m); `sim_time` simulated duration of the touch, approach + retract (s);
-    `touches` steps so far.
+    point on the object surface (m, NaN if none); `travel` finger position along the ray at the
+    end of the approach, from the ray origin (m; negative after a blocked start); `sim_time`
+    simulated duration of the touch, approach + retract (s); `touches` steps so far.
 
     ## Rewards
     `-sim_time` of the touch: touches cost time, which is why they should be chosen well (a miss
@@ -131,7 +141,9 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     overlays; `set_frame_callback` streams frames while the probe moves (videos).
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version. Revisions within v0 (same id, no change to ordinary touches):
+      an origin inside the object or within `tip_radius` of it is a blocked-start touch, no longer
+      a `ValueError` (inside) or a `RuntimeError` (near the surface, the retract never settled).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -291,9 +303,6 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             raise ValueError(
                 f"ray origin {origin.tolist()} m: expected inside the workspace [-0.5, 0.5]^3 m"
             )
-        local = self._rot.T @ (origin - self._pose[:3])  # object frame
-        if local @ local < self._object_radius**2 and self.object_mesh.contains(local[None])[0]:
-            raise ValueError(f"ray origin {origin.tolist()} m: expected outside the object")
         return origin, direction / norm
 
     def _obs(self, contact: bool, point, normal, force: float) -> dict:

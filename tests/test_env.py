@@ -242,7 +242,6 @@ def test_touch_cost_depends_on_the_prior_not_on_the_truth(env):
         ([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], "[0.0, 0.0, 0.0]"),
         ([0.6, 0.0, 0.0, -1.0, 0.0, 0.0], "0.6"),
         ([0.0, -0.51, 0.0, 0.0, 1.0, 0.0], "-0.51"),
-        ([0.001, 0.002, 0.003, 1.0, 0.0, 0.0], "0.003"),  # inside the bunny
     ],
 )
 def test_bad_actions_raise_naming_the_value(env, action, fragment):

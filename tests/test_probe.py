@@ -276,3 +276,39 @@ def test_scene_parts_are_named_and_classed(box_probe):
     }
     assert colliding == {"probe_tip", "object_collision_00"}
     assert np.all(model.opt.gravity == 0.0)
+
+
+@pytest.mark.parametrize(
+    "origin, direction, face",
+    [
+        ((0.03, 0.01, 0.0), (1.0, 0.0, 0.0), -1.0),  # inside the cube: meets the -x face
+        # 2 mm off the -x face, aimed away from it: the finger comes from behind, through where
+        # the cube is, so it meets the +x face.
+        ((-0.052, 0.0, 0.01), (-1.0, 0.0, 0.0), 1.0),
+    ],
+)
+def test_blocked_start_meets_the_face_behind_the_origin(box_probe, origin, direction, face):
+    """The tip cannot be at the origin: the finger comes along the ray from the nearest clear
+    point behind it and touches the face there (exact geometry: the cube)."""
+    probe, model, data, cfg = box_probe
+    origin, direction = np.array(origin), unit(direction)
+    back = probe.start_offset(origin, direction)
+    assert back > 0.0
+    res = probe.touch(origin, direction)
+    assert res.contact and not np.any(data.warning.number)
+    np.testing.assert_allclose(res.normal, [face, 0.0, 0.0], atol=1e-6)
+    assert abs(res.point[0] - face * HALF) < 2e-5
+    # travel is from the ray origin: negative; the tip centre ends about one tip radius outside
+    # the face (pressed in by the contact's compliance).
+    tip_centre = origin + res.travel * direction
+    outside = face * (tip_centre[0] - face * HALF)
+    assert res.travel < 0.0 and 0.002 < outside <= cfg.tip_radius
+    assert res.sim_time == pytest.approx(res.steps * model.opt.timestep) and res.sim_time > 0.0
+    # The finger started at rest at the first clear point, within one search step of the face.
+    start = origin - back * direction
+    clear = face * (start[0] - face * HALF) - cfg.tip_radius
+    assert 0.0 < clear <= 1e-3 + 1e-9
+    # Chunked stepping equals single stepping here too.
+    slow = probe.touch(origin, direction, lambda: None, model.opt.timestep)
+    for field in dataclasses.fields(res):
+        assert np.array_equal(getattr(res, field.name), getattr(slow, field.name)), field.name
