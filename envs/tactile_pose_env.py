@@ -96,9 +96,11 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
 
     ## Info
     `object_pose` (7,) true pose [x, y, z, qw, qx, qy, qz]; `true_point` (3,) noise-free contact
-    point on the object surface (m, NaN if none); `travel` finger position along the ray at the
-    end of the approach, from the ray origin (m; negative after a blocked start); `sim_time`
-    simulated duration of the touch, approach + retract (s); `touches` steps so far.
+    point on the object surface (m), present only when `contact` is 1 (Gymnasium's convention for
+    a value that does not exist: the key is left out; vector envs mask it as `_true_point`);
+    `travel` finger position along the ray at the end of the approach, from the ray origin (m;
+    negative after a blocked start); `sim_time` simulated duration of the touch, approach +
+    retract (s); `touches` steps so far.
 
     ## Rewards
     `-sim_time` of the touch: touches cost time, which is why they should be chosen well (a miss
@@ -144,6 +146,8 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     * v0: initial version. Revisions within v0 (same id, no change to ordinary touches):
       an origin inside the object or within `tip_radius` of it is a blocked-start touch, no longer
       a `ValueError` (inside) or a `RuntimeError` (near the surface, the retract never settled).
+      `info["true_point"]` is left out without a contact (it was NaN, which Gymnasium's checker
+      cannot compare).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -262,7 +266,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         mujoco.mj_forward(self.model, self.data)
         self._touches = 0
         zeros = np.zeros(3)
-        return self._obs(False, zeros, zeros, 0.0), self._info(np.full(3, np.nan), 0.0, 0.0)
+        return self._obs(False, zeros, zeros, 0.0), self._info(None, 0.0, 0.0)
 
     def step(self, action):
         origin, direction = self._validate(action)
@@ -280,7 +284,8 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             obs = self._obs(True, touch.point + noise, touch.normal, touch.force)
         else:
             obs = self._obs(False, np.zeros(3), np.zeros(3), touch.force)
-        info = self._info(touch.point.copy(), touch.travel, touch.sim_time)
+        true_point = touch.point.copy() if touch.contact else None
+        info = self._info(true_point, touch.travel, touch.sim_time)
         return obs, -touch.sim_time, False, False, info
 
     def _validate(self, action) -> tuple[np.ndarray, np.ndarray]:
@@ -314,14 +319,13 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             "prior_pose": self._prior.copy(),
         }
 
-    def _info(self, true_point: np.ndarray, travel: float, sim_time: float) -> dict:
-        return {
-            "object_pose": self._pose.copy(),
-            "true_point": true_point,
-            "travel": float(travel),
-            "sim_time": float(sim_time),
-            "touches": self._touches,
-        }
+    def _info(self, true_point: np.ndarray | None, travel: float, sim_time: float) -> dict:
+        """The step's info; ``true_point`` only with a contact (None: the key is left out)."""
+        info = {"object_pose": self._pose.copy()}
+        if true_point is not None:
+            info["true_point"] = true_point
+        info.update(travel=float(travel), sim_time=float(sim_time), touches=self._touches)
+        return info
 
     # ---------------------------------------------------------------- rendering
     def render(self):

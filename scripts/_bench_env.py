@@ -43,7 +43,7 @@ def bench_touches(n_touches: int = 2000, seed: int = 0) -> dict:
     for a in rays:
         _, _, _, _, info = env.step(a)
         sim_time += info["sim_time"]
-        if np.isfinite(info["true_point"][0]):
+        if "true_point" in info:  # only with a contact
             points.append(info["true_point"])
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     env.close()
@@ -71,8 +71,8 @@ def bench_frames(n_frames: int = 120, width: int = 640, height: int = 480) -> di
     _, info = env.reset(seed=0)
     T = pose_to_matrix(info["object_pose"])
     rays = face_rays(env.object_mesh, T, 10, np.random.default_rng(0))
-    points = [env.step(a)[4]["true_point"] for a in rays]
-    points = np.asarray([p for p in points if np.isfinite(p[0])])
+    points = [env.step(a)[4].get("true_point") for a in rays]
+    points = np.asarray([p for p in points if p is not None])
     offset = np.eye(4)
     offset[:3, 3] = 0.02
     env.set_overlay(estimate=T @ offset, initial=offset, rays=rays, points=points)

@@ -16,7 +16,7 @@ from envs.objects import resolve_object
 from envs.tactile_pose_env import TactilePoseEnv
 
 OBS_KEYS = {"contact", "point", "normal", "force", "prior_pose"}
-INFO_KEYS = {"object_pose", "true_point", "travel", "sim_time", "touches"}
+INFO_KEYS = {"object_pose", "true_point", "travel", "sim_time", "touches"}  # with a contact
 
 
 @pytest.fixture(scope="module")
@@ -58,33 +58,16 @@ def test_registration_and_contract(env):
     np.testing.assert_array_equal(u.action_space.low, [-0.5] * 3 + [-1] * 3)
     np.testing.assert_array_equal(u.action_space.high, [0.5] * 3 + [1] * 3)
     obs, info = env.reset(seed=0)
-    assert set(obs) == OBS_KEYS and set(info) == INFO_KEYS
+    assert set(obs) == OBS_KEYS and set(info) == INFO_KEYS - {"true_point"}  # no contact yet
     assert obs in env.observation_space
 
 
-def test_check_env_is_clean(monkeypatch):
-    """Gymnasium's checker, every warning an error.
-
-    One adaptation, of the checker and not of the env: its ``data_equivalence`` compares arrays
-    with ``np.allclose`` without ``equal_nan``, so the contract's NaN ``true_point`` of a miss
-    (check_env's seeded random ray misses the bunny) would never equal itself. We make exactly
-    that comparison NaN-aware; everything else is Gymnasium's own code. The action-space seed
-    makes check_env's unseeded first sample deterministic too.
-    """
-    original = env_checker.data_equivalence
-
-    def nan_aware(data_1, data_2, exact=False):
-        if isinstance(data_1, np.ndarray) and isinstance(data_2, np.ndarray):
-            if data_1.dtype.kind == "f" and data_1.dtype == data_2.dtype:
-                if data_1.shape != data_2.shape:
-                    return False
-                if exact:
-                    return bool(np.array_equal(data_1, data_2, equal_nan=True))
-                return bool(np.allclose(data_1, data_2, rtol=1e-5, atol=1e-5, equal_nan=True))
-        return original(data_1, data_2, exact)
-
-    monkeypatch.setattr(env_checker, "data_equivalence", nan_aware)
-    e = gymnasium.make("TactilePose-v0", render_mode="rgb_array", width=160, height=128)
+@pytest.mark.parametrize("render_mode", [None, "rgb_array"])
+def test_check_env_is_clean(render_mode):
+    """Gymnasium's own checker, unpatched, every warning an error. Its seeded random ray misses
+    the bunny: a miss's info has no NaN to compare (``true_point`` is left out). The action-space
+    seed makes check_env's unseeded first sample deterministic too."""
+    e = gymnasium.make("TactilePose-v0", render_mode=render_mode, width=160, height=128)
     e.action_space.seed(0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -105,9 +88,10 @@ def rollout(e, seed, actions):
 def assert_same(a, b):
     for (obs_a, info_a, r_a), (obs_b, info_b, r_b) in zip(a, b, strict=True):
         assert r_a == r_b
+        assert set(obs_a) == set(obs_b) == OBS_KEYS and set(info_a) == set(info_b)
         for k in OBS_KEYS:
             np.testing.assert_array_equal(obs_a[k], obs_b[k], strict=True)
-        for k in INFO_KEYS:
+        for k in info_a:
             np.testing.assert_array_equal(info_a[k], info_b[k], strict=True)
 
 
@@ -197,7 +181,7 @@ def test_misses_are_normal_steps(env):
         assert obs["contact"] == 0 and obs in env.observation_space
         np.testing.assert_array_equal(obs["point"], 0.0)
         np.testing.assert_array_equal(obs["normal"], 0.0)
-        assert np.all(np.isnan(info["true_point"]))
+        assert set(info) == INFO_KEYS - {"true_point"}  # left out: no contact, no point
         assert not terminated and not truncated and reward == -info["sim_time"] <= 0.0
     assert info["travel"] > 0.0 and info["sim_time"] > 0.0  # the last ones crossed the region
 
