@@ -1,12 +1,18 @@
 """TactilePose simulation: MuJoCo scene, probe touches and the Gymnasium env ``TactilePose-v0``.
 
 ``import envs`` registers ``TactilePose-v0``; ``gymnasium.make("envs:TactilePose-v0")`` imports this
-package itself. ``MUJOCO_GL`` defaults to ``egl`` (headless offscreen rendering) unless set already.
+package itself. ``MUJOCO_GL`` defaults to ``egl`` (headless offscreen rendering) unless set already;
+MuJoCo and dm_control are imported without loading any GL library, which is loaded at the first
+``render()`` only (``envs._gl`` explains why).
 """
 
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
+
+from envs._gl import import_without_gl  # noqa: E402
+
+import_without_gl()
 
 from gymnasium.envs.registration import register, registry  # noqa: E402
 

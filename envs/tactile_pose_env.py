@@ -58,7 +58,11 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     full slow crossing of it.
 
     ## Action Space
-    `Box(low, high, (6,), float64)`: a ray. The direction need not be normalized.
+    `Box(low, high, (6,), float32)`: a ray. The direction need not be normalized. Actions of any
+    real dtype are accepted and used in float64: float32 (as sampled from the space), float64 (as
+    the agents produce them; Gymnasium's `Box.contains` says False for them, as for any dtype
+    that does not cast safely to float32), integers. Other dtypes (complex, str, bool, object)
+    raise `ValueError`.
 
     | Num | Action                 | Min  | Max | Unit |
     |-----|------------------------|------|-----|------|
@@ -81,7 +85,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     of the object runs unchanged.
 
     ## Observation Space
-    `Dict`:
+    `Dict` of `Discrete(2)` and float64 `Box`es:
 
     | Key          | Shape | Min | Max | Meaning                                            | Unit |
     |--------------|-------|-----|-----|----------------------------------------------------|------|
@@ -139,7 +143,8 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
 
     ## Rendering
     `render()` returns uint8 (height, width, 3) through MuJoCo's offscreen renderer (EGL when
-    headless), created on first use and freed by `close()`. `set_overlay` adds the paper's Fig. 1
+    headless), created on first use and freed by `close()`; no GL library is loaded before that
+    (not at import, `make`, `reset` or `step`: `envs._gl`). `set_overlay` adds the paper's Fig. 1
     overlays; `set_frame_callback` streams frames while the probe moves (videos).
 
     ## Version History
@@ -147,7 +152,9 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
       an origin inside the object or within `tip_radius` of it is a blocked-start touch, no longer
       a `ValueError` (inside) or a `RuntimeError` (near the surface, the retract never settled).
       `info["true_point"]` is left out without a contact (it was NaN, which Gymnasium's checker
-      cannot compare).
+      cannot compare). The action space is float32 (it was float64; SB3 warns about float64),
+      float64 actions stay accepted, bit for bit as before. No GL library is loaded before the
+      first `render()`.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -223,9 +230,9 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         point_bound = WORKSPACE_HALF + _NOISE_BOUND_SIGMAS * self.noise_std
         pose_bound = 1.0 + self.prior_translation_range
         self.action_space = spaces.Box(
-            low=np.array([-WORKSPACE_HALF] * 3 + [-1.0] * 3),
-            high=np.array([WORKSPACE_HALF] * 3 + [1.0] * 3),
-            dtype=np.float64,
+            low=np.array([-WORKSPACE_HALF] * 3 + [-1.0] * 3, dtype=np.float32),
+            high=np.array([WORKSPACE_HALF] * 3 + [1.0] * 3, dtype=np.float32),
+            dtype=np.float32,
         )
         self.observation_space = spaces.Dict(
             {
@@ -291,9 +298,14 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     def _validate(self, action) -> tuple[np.ndarray, np.ndarray]:
         """(origin (3,), unit direction (3,)) of a valid action, else ValueError."""
         try:
-            a = np.array(action, dtype=np.float64)
-        except (TypeError, ValueError) as err:
+            a = np.asarray(action)
+        except (TypeError, ValueError) as err:  # e.g. a ragged sequence
             raise ValueError(f"action {action!r}: expected 6 numbers (origin, direction)") from err
+        if a.dtype.kind not in "iuf":  # complex, str, bool, object, ...
+            raise ValueError(
+                f"action {action!r} of dtype {a.dtype}: expected 6 real numbers (origin, direction)"
+            )
+        a = a.astype(np.float64)  # float32 (the space's dtype), float64, integers alike
         if a.shape != (6,):
             raise ValueError(
                 f"action of shape {a.shape}: expected (6,) = origin (3,) + direction (3,)"

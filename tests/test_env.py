@@ -290,3 +290,28 @@ def test_async_vector_env_with_spawn(env):
         assert reward[0] == r and obs["point"].shape == (2, 3) and not terminated.any()
     finally:
         vec.close()
+
+
+def test_action_dtypes(env):
+    """The space is float32 with the same bounds; float32, float64 and integer actions all step
+    (computed in float64); non-real dtypes and ragged input raise ValueError."""
+    assert env.action_space.dtype == np.float32
+    np.testing.assert_array_equal(env.action_space.low, [-0.5] * 3 + [-1.0] * 3)
+    np.testing.assert_array_equal(env.action_space.high, [0.5] * 3 + [1.0] * 3)
+    a64 = np.array([0.3, 0.01, 0.02, -1.0, 0.0, 0.0])
+    env.action_space.seed(3)
+    sampled = env.action_space.sample()
+    assert sampled.dtype == np.float32
+    for action in (a64, a64.astype(np.float32), [0, 0, 0, 1, 0, 0], sampled):
+        env.reset(seed=1)
+        obs, *_ = env.step(action)
+        assert obs in env.observation_space
+    bad_actions = (
+        a64.astype(np.complex128),
+        np.array(["0.3"] * 6),
+        np.ones(6, bool),
+        [0.3] * 5 + [[1]],
+    )
+    for bad in bad_actions:
+        with pytest.raises(ValueError, match="expected 6"):
+            env.step(bad)
