@@ -205,6 +205,11 @@ class Probe:
         self._search_center = c.copy()
         self._search_radius = float(radius)
 
+    @property
+    def search_region(self) -> tuple[np.ndarray, float]:
+        """(centre (3,) world m, radius m) as last set (radius inf: all of space)."""
+        return self._search_center.copy(), self._search_radius
+
     def _contact_force(self) -> tuple[float, int]:
         """Summed normal force (N) of the tip's contacts and the index of the largest one."""
         total, best, best_force = 0.0, -1, -1.0

@@ -95,6 +95,12 @@ class SceneRenderer:
                 0.0 if T is None else self._ghost_alpha[name]
             )
 
+    @property
+    def overlay(self) -> dict:
+        """The current overlay as ``set_overlay`` keyword arguments (copies)."""
+        return {**{k: None if T is None else T.copy() for k, T in self._ghosts.items()},
+                "rays": self._rays.copy(), "points": self._points.copy()}  # fmt: skip
+
     def render(self, data: mujoco.MjData, camera: str | None = None) -> np.ndarray:
         """Frame (height, width, 3) uint8 of the current state from ``camera`` (default camera)."""
         camera = self.camera if camera is None else camera

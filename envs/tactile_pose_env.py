@@ -12,12 +12,12 @@ import numpy as np
 from gymnasium import spaces, utils
 from scipy.spatial.transform import Rotation
 
+from envs.actions import WORKSPACE_HALF, validate_action
 from envs.objects import resolve_object
 from envs.probe import Probe, ProbeSettings
 from envs.render import SceneRenderer
 from envs.scene import CAMERAS, SceneConfig, build_scene, compile_scene
 
-WORKSPACE_HALF = 0.5  # m: the workspace is the cube [-0.5, 0.5]^3
 _NOISE_BOUND_SIGMAS = 50.0  # the point space reaches 50 sigma beyond the workspace
 
 
@@ -147,6 +147,12 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     (not at import, `make`, `reset` or `step`: `envs._gl`). `set_overlay` adds the paper's Fig. 1
     overlays; `set_frame_callback` streams frames while the probe moves (videos).
 
+    ## Copies
+    `copy.deepcopy(env)` and a pickle round trip (of the env or of the `gymnasium.make` wrappers)
+    continue the episode bit for bit: truth, prior, `np_random` and the spaces' RNGs, the MuJoCo
+    state, the touch count, the search region and the overlay. Not copied: the GL context (the
+    copy makes its own at its first `render()`) and the frame callback (None in the copy).
+
     ## Version History
     * v0: initial version. Revisions within v0 (same id, no change to ordinary touches):
       an origin inside the object or within `tip_radius` of it is a blocked-start touch, no longer
@@ -154,7 +160,8 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
       `info["true_point"]` is left out without a contact (it was NaN, which Gymnasium's checker
       cannot compare). The action space is float32 (it was float64; SB3 warns about float64),
       float64 actions stay accepted, bit for bit as before. No GL library is loaded before the
-      first `render()`.
+      first `render()`. Deepcopy and pickle continue the episode (they used to rebuild a fresh
+      env from the constructor arguments).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -276,7 +283,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         return self._obs(False, zeros, zeros, 0.0), self._info(None, 0.0, 0.0)
 
     def step(self, action):
-        origin, direction = self._validate(action)
+        origin, direction = validate_action(action)
         on_frame = None
         if self._frame_callback is not None:
             callback, renderer, data = self._frame_callback, self._renderer, self.data
@@ -295,33 +302,6 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         info = self._info(true_point, touch.travel, touch.sim_time)
         return obs, -touch.sim_time, False, False, info
 
-    def _validate(self, action) -> tuple[np.ndarray, np.ndarray]:
-        """(origin (3,), unit direction (3,)) of a valid action, else ValueError."""
-        try:
-            a = np.asarray(action)
-        except (TypeError, ValueError) as err:  # e.g. a ragged sequence
-            raise ValueError(f"action {action!r}: expected 6 numbers (origin, direction)") from err
-        if a.dtype.kind not in "iuf":  # complex, str, bool, object, ...
-            raise ValueError(
-                f"action {action!r} of dtype {a.dtype}: expected 6 real numbers (origin, direction)"
-            )
-        a = a.astype(np.float64)  # float32 (the space's dtype), float64, integers alike
-        if a.shape != (6,):
-            raise ValueError(
-                f"action of shape {a.shape}: expected (6,) = origin (3,) + direction (3,)"
-            )
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action {a.tolist()}: expected finite values")
-        origin, direction = a[:3], a[3:]
-        norm = float(np.linalg.norm(direction))
-        if norm == 0.0:
-            raise ValueError(f"ray direction {direction.tolist()}: expected a nonzero vector")
-        if np.any(np.abs(origin) > WORKSPACE_HALF):
-            raise ValueError(
-                f"ray origin {origin.tolist()} m: expected inside the workspace [-0.5, 0.5]^3 m"
-            )
-        return origin, direction / norm
-
     def _obs(self, contact: bool, point, normal, force: float) -> dict:
         return {
             "contact": int(contact),
@@ -338,6 +318,35 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             info["true_point"] = true_point
         info.update(travel=float(travel), sim_time=float(sim_time), touches=self._touches)
         return info
+
+    # ------------------------------------------------------------------- copies
+    def __getstate__(self) -> dict:
+        """Constructor arguments plus the episode, so that ``copy.deepcopy`` and pickle continue
+        it bit for bit; the GL context and the frame callback are not copied."""
+        episode = {
+            "pose": self._pose, "prior": self._prior, "rot": self._rot, "touches": self._touches,
+            "np_random": self._np_random, "np_random_seed": self._np_random_seed,
+            "action_space": self.action_space, "observation_space": self.observation_space,
+            "search_region": self.probe.search_region, "data": self.data,
+            "drawn_region": self._renderer.search_region,
+            "overlay": self._renderer.overlay, "frame_dt": self._frame_dt, "spec": self.spec,
+        }  # fmt: skip
+        return {"ezpickle": utils.EzPickle.__getstate__(self), "episode": episode}
+
+    def __setstate__(self, state: dict) -> None:
+        utils.EzPickle.__setstate__(self, state["ezpickle"])  # a fresh env from the arguments
+        ep = state["episode"]
+        self._pose, self._prior, self._rot = ep["pose"].copy(), ep["prior"].copy(), ep["rot"].copy()
+        self._touches, self._frame_dt, self.spec = ep["touches"], ep["frame_dt"], ep["spec"]
+        self._np_random, self._np_random_seed = ep["np_random"], ep["np_random_seed"]
+        self.action_space, self.observation_space = ep["action_space"], ep["observation_space"]
+        self.model.body_pos[self._object_body] = self._pose[:3]
+        self.model.body_quat[self._object_body] = self._pose[3:]
+        if math.isfinite(ep["search_region"][1]):  # else never reset: all of space, as built
+            self.probe.set_search_region(*ep["search_region"])
+        self._renderer.search_region = ep["drawn_region"]
+        self._renderer.set_overlay(**ep["overlay"])
+        mujoco.mj_copyData(self.data, self.model, ep["data"])
 
     # ---------------------------------------------------------------- rendering
     def render(self):

@@ -1,0 +1,34 @@
+"""The action of ``TactilePose-v0``: a ray (origin in the workspace cube, nonzero direction)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+WORKSPACE_HALF = 0.5  # m: the workspace is the cube [-0.5, 0.5]^3
+
+
+def validate_action(action) -> tuple[np.ndarray, np.ndarray]:
+    """(origin (3,), unit direction (3,)), float64, of an action in the space, else ValueError
+    naming the bad value and what was expected."""
+    try:
+        a = np.asarray(action)
+    except (TypeError, ValueError) as err:  # e.g. a ragged sequence
+        raise ValueError(f"action {action!r}: expected 6 numbers (origin, direction)") from err
+    if a.dtype.kind not in "iuf":  # complex, str, bool, object, ...
+        raise ValueError(
+            f"action {action!r} of dtype {a.dtype}: expected 6 real numbers (origin, direction)"
+        )
+    a = a.astype(np.float64)  # float32 (the space's dtype), float64, integers alike
+    if a.shape != (6,):
+        raise ValueError(f"action of shape {a.shape}: expected (6,) = origin (3,) + direction (3,)")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action {a.tolist()}: expected finite values")
+    origin, direction = a[:3], a[3:]
+    norm = float(np.linalg.norm(direction))
+    if norm == 0.0:
+        raise ValueError(f"ray direction {direction.tolist()}: expected a nonzero vector")
+    if np.any(np.abs(origin) > WORKSPACE_HALF):
+        raise ValueError(
+            f"ray origin {origin.tolist()} m: expected inside the workspace [-0.5, 0.5]^3 m"
+        )
+    return origin, direction / norm
