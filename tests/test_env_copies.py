@@ -1,4 +1,4 @@
-"""Copies of TactilePose-v0 mid-episode (deepcopy, pickle) continue it bit for bit."""
+"""Copies of TactilePose-v0 mid-episode (deepcopy, pickle) continue it bit for bit; make_vec."""
 
 import copy
 import pickle
@@ -85,3 +85,21 @@ def test_copy_before_reset_and_with_rendering():
     np.testing.assert_array_equal(clone.render(), frame)
     e.close()
     clone.close()
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_make_vec(mode):
+    """gymnasium.make_vec, sync and async with the spawn start method: reset and a step."""
+    kwargs = {"vector_kwargs": {"context": "spawn"}} if mode == "async" else {}
+    vec = gymnasium.make_vec("TactilePose-v0", num_envs=2, vectorization_mode=mode, **kwargs)
+    try:
+        obs, info = vec.reset(seed=[3, 4])
+        assert obs["point"].shape == (2, 3) and info["object_pose"].shape == (2, 7)
+        actions = np.array([[0.3, 0.01, 0.02, -1.0, 0.0, 0.0], [0.3, 0.0, 0.0, 1.0, 0.0, 0.0]])
+        obs, reward, terminated, truncated, info = vec.step(actions)
+        assert list(obs["contact"]) == [1, 0] and not terminated.any() and not truncated.any()
+        # true_point only with a contact: Gymnasium masks the env without one.
+        assert list(info["_true_point"]) == [True, False]
+        assert np.all(reward <= 0.0) and reward[1] == 0.0
+    finally:
+        vec.close()
