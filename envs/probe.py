@@ -268,33 +268,14 @@ class Probe:
         on_frame: Callable[[], None] | None = None,
         frame_dt: float = 1.0 / 30.0,
     ) -> TouchResult:
-        """Drive the finger from ``origin`` (3,) along the unit ``direction`` (3,), then retract.
+        """Drive the finger from ``origin`` (3,) (from behind it for a blocked start, see the
+        module docstring) along the unit ``direction`` (3,), then retract.
 
         ``on_frame`` (optional) is called at simulated times 0, frame_dt, 2 frame_dt, ... during the
         touch (the chunks stop there), e.g. to render a video frame; it must not change the physics.
-        If the tip cannot be at ``origin`` (blocked start, see the module docstring), the finger
-        starts at the nearest clear point behind it. Raises RuntimeError if MuJoCo raised a
-        warning (unstable or overfull simulation).
-        """
+        Raises RuntimeError if MuJoCo raised a warning (unstable or overfull simulation)."""
         model, data, s = self.model, self.data, self.settings
-        back = self.start_offset(origin, direction)
-        if back:  # blocked start: the base goes where the finger can be
-            origin = origin - back * direction
-        mujoco.mj_resetData(model, data)
-        data.mocap_pos[self._mocap] = origin
-        mujoco.mju_quatZ2Vec(data.mocap_quat[self._mocap], direction)
-        # What the robot knows: the search region (setpoint travel where it is slow, and where it
-        # ends: once the finger, lagging by _lag, has left the region; 0 if the ray misses it).
-        search = _ball_interval(
-            origin, direction, self._search_center,
-            self._search_radius + self.tip_radius + s.standoff,
-        )  # fmt: skip
-        s_in, s_end = (search[0], search[1] + self._lag) if search else (0.0, 0.0)
-        # Batching only: travel of the tip centre inside the contact ball (none: inf, inf).
-        ball = _ball_interval(
-            origin, direction, model.body_pos[self._object_body], self.contact_radius
-        )
-        c_in, c_out = ball if ball else (math.inf, math.inf)
+        back, (s_in, s_end), (c_in, c_out) = self._place(origin, direction)
         dt, limit = float(model.opt.timestep), self.travel_limit
         # Far more steps than any touch needs (approach at probe_speed, retract, settling).
         budget = int(4.0 * limit * (1 / s.probe_speed + 1 / s.approach_speed) / dt) + 1000
@@ -357,16 +338,33 @@ class Probe:
             raise RuntimeError(f"MuJoCo warning during a touch: {_warnings(data)}")
 
         contact = peak >= s.force_threshold
-        nan3 = np.full(3, np.nan)
-        return TouchResult(
-            contact=contact,
-            point=point if contact else nan3,
-            normal=normal if contact else nan3,
-            force=float(peak),
-            travel=travel,
-            sim_time=float(data.time),
-            steps=steps,
-        )
+        point, normal = (point, normal) if contact else (np.full(3, np.nan),) * 2
+        return TouchResult(contact, point, normal, float(peak), travel, float(data.time), steps)
+
+    def _place(
+        self, origin: np.ndarray, direction: np.ndarray
+    ) -> tuple[float, tuple[float, float], tuple[float, float]]:
+        """Reset the data and place the base for a touch along the unit ``direction``: at
+        ``origin``, or ``back`` m behind it for a blocked start. Returns ``back`` and, in travel
+        from the base (m), the setpoint interval of the search region ``(s_in, s_end)`` and the
+        tip centre's interval in the contact ball ``(c_in, c_out)``."""
+        back = self.start_offset(origin, direction)
+        if back:  # blocked start: the base goes where the finger can be
+            origin = origin - back * direction
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.mocap_pos[self._mocap] = origin
+        mujoco.mju_quatZ2Vec(self.data.mocap_quat[self._mocap], direction)
+        # What the robot knows: the search region (setpoint travel where it is slow, and where it
+        # ends: once the finger, lagging by _lag, has left the region; 0 if the ray misses it).
+        search = _ball_interval(
+            origin, direction, self._search_center,
+            self._search_radius + self.tip_radius + self.settings.standoff,
+        )  # fmt: skip
+        s_in, s_end = (search[0], search[1] + self._lag) if search else (0.0, 0.0)
+        # Batching only: travel of the tip centre inside the contact ball (none: inf, inf).
+        center = self.model.body_pos[self._object_body]
+        ball = _ball_interval(origin, direction, center, self.contact_radius)
+        return back, (s_in, s_end), ball if ball else (math.inf, math.inf)
 
 
 def _warnings(data: mujoco.MjData) -> str:
