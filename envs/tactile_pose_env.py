@@ -12,12 +12,12 @@ import numpy as np
 from gymnasium import spaces, utils
 from scipy.spatial.transform import Rotation
 
+from envs.actions import WORKSPACE_HALF, validate_action
 from envs.objects import resolve_object
 from envs.probe import Probe, ProbeSettings
 from envs.render import SceneRenderer
 from envs.scene import CAMERAS, SceneConfig, build_scene, compile_scene
 
-WORKSPACE_HALF = 0.5  # m: the workspace is the cube [-0.5, 0.5]^3
 _NOISE_BOUND_SIGMAS = 50.0  # the point space reaches 50 sigma beyond the workspace
 
 
@@ -58,20 +58,34 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     full slow crossing of it.
 
     ## Action Space
-    `Box(low, high, (6,), float64)`: a ray. The direction need not be normalized.
+    `Box(low, high, (6,), float32)`: a ray. The direction need not be normalized. Actions of any
+    real dtype are accepted and used in float64: float32 (as sampled from the space), float64 (as
+    the agents produce them; Gymnasium's `Box.contains` says False for them, as for any dtype
+    that does not cast safely to float32), integers. Other dtypes (complex, str, bool, object)
+    raise `ValueError`.
 
     | Num | Action                 | Min  | Max | Unit |
     |-----|------------------------|------|-----|------|
     | 0-2 | ray origin x, y, z     | -0.5 | 0.5 | m (world) |
     | 3-5 | ray direction x, y, z  | -1   | 1   | any nonzero length (normalized) |
 
-    `ValueError` (naming the value) for: a wrong shape, a non-finite value, a zero direction, an
-    origin outside the workspace cube, or an origin inside the object (at its true pose, tested on
-    the reference surface). The Box contains such origins (the object is at an unknown pose, so the
-    valid set cannot be a fixed space); they make up vol(object) / 1 m³ of it, 0.08 % for the bunny.
+    Every action in the space is a touch. `ValueError` (naming the value) only for input outside
+    it: a wrong shape, a non-finite value, a zero direction, or an origin outside the workspace
+    cube.
+
+    *Blocked start*: the finger reaches its start pose moving along the ray. An origin inside the
+    object, or closer to it than `tip_radius` (MuJoCo would find the tip in contact at the start),
+    is a pose the finger cannot reach: it comes along the ray from the nearest point behind the
+    origin where the tip is clear (searched in 1 mm steps) and meets the object's surface on the
+    way. The step is that guarded move, the same as any touch: a contact on the true surface (or,
+    rarely, a graze below the force threshold, after which the finger goes on along the ray),
+    `travel` measured from the origin and so negative, `sim_time` from that start point (approach
+    + retract), reward `-sim_time`, the same obs and info keys. A robot commanded there would
+    observe exactly this; an error would instead reveal the true pose. An origin whose tip is clear
+    of the object runs unchanged.
 
     ## Observation Space
-    `Dict`:
+    `Dict` of `Discrete(2)` and float64 `Box`es:
 
     | Key          | Shape | Min | Max | Meaning                                            | Unit |
     |--------------|-------|-----|-----|----------------------------------------------------|------|
@@ -86,9 +100,11 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
 
     ## Info
     `object_pose` (7,) true pose [x, y, z, qw, qx, qy, qz]; `true_point` (3,) noise-free contact
-    point on the object surface (m, NaN if none); `travel` probe travel along the ray at the end of
-    the approach (m); `sim_time` simulated duration of the touch, approach + retract (s);
-    `touches` steps so far.
+    point on the object surface (m), present only when `contact` is 1 (Gymnasium's convention for
+    a value that does not exist: the key is left out; vector envs mask it as `_true_point`);
+    `travel` finger position along the ray at the end of the approach, from the ray origin (m;
+    negative after a blocked start); `sim_time` simulated duration of the touch, approach +
+    retract (s); `touches` steps so far.
 
     ## Rewards
     `-sim_time` of the touch: touches cost time, which is why they should be chosen well (a miss
@@ -127,11 +143,25 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
 
     ## Rendering
     `render()` returns uint8 (height, width, 3) through MuJoCo's offscreen renderer (EGL when
-    headless), created on first use and freed by `close()`. `set_overlay` adds the paper's Fig. 1
+    headless), created on first use and freed by `close()`; no GL library is loaded before that
+    (not at import, `make`, `reset` or `step`: `envs._gl`). `set_overlay` adds the paper's Fig. 1
     overlays; `set_frame_callback` streams frames while the probe moves (videos).
 
+    ## Copies
+    `copy.deepcopy(env)` and a pickle round trip (of the env or of the `gymnasium.make` wrappers)
+    continue the episode bit for bit: truth, prior, `np_random` and the spaces' RNGs, the MuJoCo
+    state, the touch count, the search region and the overlay. Not copied: the GL context (the
+    copy makes its own at its first `render()`) and the frame callback (None in the copy).
+
     ## Version History
-    * v0: initial version.
+    * v0: initial version. Revisions within v0 (same id, no change to ordinary touches):
+      an origin inside the object or within `tip_radius` of it is a blocked-start touch, no longer
+      a `ValueError` (inside) or a `RuntimeError` (near the surface, the retract never settled).
+      `info["true_point"]` is left out without a contact (it was NaN, which Gymnasium's checker
+      cannot compare). The action space is float32 (it was float64; SB3 warns about float64),
+      float64 actions stay accepted, bit for bit as before. No GL library is loaded before the
+      first `render()`. Deepcopy and pickle continue the episode (they used to rebuild a fresh
+      env from the constructor arguments).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -207,9 +237,9 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         point_bound = WORKSPACE_HALF + _NOISE_BOUND_SIGMAS * self.noise_std
         pose_bound = 1.0 + self.prior_translation_range
         self.action_space = spaces.Box(
-            low=np.array([-WORKSPACE_HALF] * 3 + [-1.0] * 3),
-            high=np.array([WORKSPACE_HALF] * 3 + [1.0] * 3),
-            dtype=np.float64,
+            low=np.array([-WORKSPACE_HALF] * 3 + [-1.0] * 3, dtype=np.float32),
+            high=np.array([WORKSPACE_HALF] * 3 + [1.0] * 3, dtype=np.float32),
+            dtype=np.float32,
         )
         self.observation_space = spaces.Dict(
             {
@@ -250,10 +280,10 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         mujoco.mj_forward(self.model, self.data)
         self._touches = 0
         zeros = np.zeros(3)
-        return self._obs(False, zeros, zeros, 0.0), self._info(np.full(3, np.nan), 0.0, 0.0)
+        return self._obs(False, zeros, zeros, 0.0), self._info(None, 0.0, 0.0)
 
     def step(self, action):
-        origin, direction = self._validate(action)
+        origin, direction = validate_action(action)
         on_frame = None
         if self._frame_callback is not None:
             callback, renderer, data = self._frame_callback, self._renderer, self.data
@@ -268,33 +298,9 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             obs = self._obs(True, touch.point + noise, touch.normal, touch.force)
         else:
             obs = self._obs(False, np.zeros(3), np.zeros(3), touch.force)
-        info = self._info(touch.point.copy(), touch.travel, touch.sim_time)
+        true_point = touch.point.copy() if touch.contact else None
+        info = self._info(true_point, touch.travel, touch.sim_time)
         return obs, -touch.sim_time, False, False, info
-
-    def _validate(self, action) -> tuple[np.ndarray, np.ndarray]:
-        """(origin (3,), unit direction (3,)) of a valid action, else ValueError."""
-        try:
-            a = np.array(action, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"action {action!r}: expected 6 numbers (origin, direction)") from err
-        if a.shape != (6,):
-            raise ValueError(
-                f"action of shape {a.shape}: expected (6,) = origin (3,) + direction (3,)"
-            )
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action {a.tolist()}: expected finite values")
-        origin, direction = a[:3], a[3:]
-        norm = float(np.linalg.norm(direction))
-        if norm == 0.0:
-            raise ValueError(f"ray direction {direction.tolist()}: expected a nonzero vector")
-        if np.any(np.abs(origin) > WORKSPACE_HALF):
-            raise ValueError(
-                f"ray origin {origin.tolist()} m: expected inside the workspace [-0.5, 0.5]^3 m"
-            )
-        local = self._rot.T @ (origin - self._pose[:3])  # object frame
-        if local @ local < self._object_radius**2 and self.object_mesh.contains(local[None])[0]:
-            raise ValueError(f"ray origin {origin.tolist()} m: expected outside the object")
-        return origin, direction / norm
 
     def _obs(self, contact: bool, point, normal, force: float) -> dict:
         return {
@@ -305,14 +311,42 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             "prior_pose": self._prior.copy(),
         }
 
-    def _info(self, true_point: np.ndarray, travel: float, sim_time: float) -> dict:
-        return {
-            "object_pose": self._pose.copy(),
-            "true_point": true_point,
-            "travel": float(travel),
-            "sim_time": float(sim_time),
-            "touches": self._touches,
-        }
+    def _info(self, true_point: np.ndarray | None, travel: float, sim_time: float) -> dict:
+        """The step's info; ``true_point`` only with a contact (None: the key is left out)."""
+        info = {"object_pose": self._pose.copy()}
+        if true_point is not None:
+            info["true_point"] = true_point
+        info.update(travel=float(travel), sim_time=float(sim_time), touches=self._touches)
+        return info
+
+    # ------------------------------------------------------------------- copies
+    def __getstate__(self) -> dict:
+        """Constructor arguments plus the episode, so that ``copy.deepcopy`` and pickle continue
+        it bit for bit; the GL context and the frame callback are not copied."""
+        episode = {
+            "pose": self._pose, "prior": self._prior, "rot": self._rot, "touches": self._touches,
+            "np_random": self._np_random, "np_random_seed": self._np_random_seed,
+            "action_space": self.action_space, "observation_space": self.observation_space,
+            "search_region": self.probe.search_region, "data": self.data,
+            "drawn_region": self._renderer.search_region,
+            "overlay": self._renderer.overlay, "frame_dt": self._frame_dt, "spec": self.spec,
+        }  # fmt: skip
+        return {"ezpickle": utils.EzPickle.__getstate__(self), "episode": episode}
+
+    def __setstate__(self, state: dict) -> None:
+        utils.EzPickle.__setstate__(self, state["ezpickle"])  # a fresh env from the arguments
+        ep = state["episode"]
+        self._pose, self._prior, self._rot = ep["pose"].copy(), ep["prior"].copy(), ep["rot"].copy()
+        self._touches, self._frame_dt, self.spec = ep["touches"], ep["frame_dt"], ep["spec"]
+        self._np_random, self._np_random_seed = ep["np_random"], ep["np_random_seed"]
+        self.action_space, self.observation_space = ep["action_space"], ep["observation_space"]
+        self.model.body_pos[self._object_body] = self._pose[:3]
+        self.model.body_quat[self._object_body] = self._pose[3:]
+        if math.isfinite(ep["search_region"][1]):  # else never reset: all of space, as built
+            self.probe.set_search_region(*ep["search_region"])
+        self._renderer.search_region = ep["drawn_region"]
+        self._renderer.set_overlay(**ep["overlay"])
+        mujoco.mj_copyData(self.data, self.model, ep["data"])
 
     # ---------------------------------------------------------------- rendering
     def render(self):
