@@ -188,7 +188,7 @@ class TouchAgent:
             self.mesh, n_model_points, seed=np.random.default_rng(model_seed)
         )
         self.model_points = np.asarray(model_points)  # (M, 3) object frame, m
-        self.filter = TIQF(  # ρ = 8 σ² (tiqf.rho_from_noise, DESIGN.md §3)
+        self.filter = TIQF(  # ρ = 8 σ² (tiqf.rho_from_noise, docs/math.md)
             self.model_points,
             np.eye(4),
             sigma0=sigma0,

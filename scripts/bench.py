@@ -8,6 +8,8 @@ Sections (each a module beside this script; targets from the issues):
           and trimesh ICP on the same points, time and ADI side by side
   agents  decision with 1000 candidates after 30 touches (<= 5 ms), every agent
   table   the paper table, 5 criteria x 6 runs x 30 touches, 2 workers, no video (<= 60 s)
+  belief  mi's decision time over candidates x planning hypotheses (<= 20 ms at 500), its
+          update over K, and every agent's rotation NEES at touches 10/15/20 (3 = consistent)
 These are wall-clock numbers on a shared machine: the JSON records the machine and its load.
 """
 
@@ -29,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-SECTIONS = ("env", "tiqf", "agents", "table")
+SECTIONS = ("env", "tiqf", "agents", "table", "belief")
 
 
 def _section(name: str) -> dict:
@@ -45,6 +47,10 @@ def _section(name: str) -> dict:
         import _bench_agents
 
         return _bench_agents.decision()
+    if name == "belief":
+        import _bench_belief
+
+        return _bench_belief.run()
     import _bench_agents
 
     return _bench_agents.paper_table()
