@@ -54,7 +54,8 @@ def default_workers() -> int:
 
 @dataclass(frozen=True)
 class BatchConfig:
-    """A batch: ``criteria`` x ``runs`` episodes plus ``videos`` video episodes per criterion."""
+    """A batch: ``criteria`` x ``runs`` episodes plus ``videos`` video episodes per criterion of
+    ``video_criteria`` (None: every criterion)."""
 
     criteria: tuple[str, ...] = CRITERIA
     runs: int = 6
@@ -63,6 +64,7 @@ class BatchConfig:
     backend: str = "process"
     videos: int = 1
     settings: RolloutSettings = field(default_factory=RolloutSettings)
+    video_criteria: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         crits = tuple(self.criteria)
@@ -78,6 +80,11 @@ class BatchConfig:
             raise ValueError(
                 f"videos ({self.videos}) must be <= runs ({self.runs}): they replay runs"
             )
+        if self.video_criteria is not None:
+            vids = tuple(self.video_criteria)
+            object.__setattr__(self, "video_criteria", vids)
+            if not set(vids) <= set(crits):
+                raise ValueError(f"video_criteria {vids} must be among the criteria {crits}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
 
@@ -89,6 +96,7 @@ class BatchConfig:
             "workers": self.workers,
             "backend": self.backend,
             "videos": self.videos,
+            "video_criteria": list(self.video_criteria or self.criteria),
             "settings": self.settings.to_dict(),
         }
 
@@ -121,7 +129,7 @@ def make_jobs(config: BatchConfig, out_dir: str | Path) -> list[Job]:
     jobs += [
         Job(EpisodeSpec(c, r, seeds[r]), str(video_dir / f"{c}_run{r}.mp4"))
         for r in range(config.videos)
-        for c in config.criteria
+        for c in (config.video_criteria or config.criteria)
     ]
     return jobs
 

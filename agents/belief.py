@@ -46,7 +46,7 @@ class SensorModel:
         tip_radius: radius of the probe's spherical tip (m).
         model_std: extra std per axis for the model's own error (hull fit, MuJoCo contact, m).
         outlier: share ε of contacts that the model cannot explain (robust floor of the
-            likelihood: a uniform density over a 0.5 m ball).
+            likelihood: a uniform density of the surface distance over 0.5 m).
         miss_eps: likelihood of a miss for a hypothesis whose surface the ray crosses.
         normal_kappa: concentration κ of the vMF factor on the measured normal (0: unused).
     """
@@ -288,8 +288,19 @@ class PoseBelief:
         return offsets_to_poses(self.prior, (w @ self.theta / w.sum())[None])[0]
 
     def log_posterior(self, poses: np.ndarray) -> np.ndarray:
-        """Σ over this episode's touches of log p(touch | T) for poses (P, 4, 4) -> (P,)."""
-        return self._log_likelihood(poses, slice(None)).sum(axis=1)
+        """Σ over this episode's touches of log p(touch | T) for poses (P, 4, 4) -> (P,), −inf
+        outside the prior's support (the box prior, up to its constant)."""
+        ll = self._log_likelihood(poses, slice(None)).sum(axis=1)
+        return np.where(self.in_support(poses), ll, -np.inf)
+
+    def in_support(self, poses: np.ndarray) -> np.ndarray:
+        """(P,) whether poses (P, 4, 4) have offsets θ inside the prior's box (inverse of
+        :func:`offsets_to_poses`: d = t0 − t, R(e) = R0 Rᵀ)."""
+        d = self.prior[:3, 3] - poses[:, :3, 3]
+        R_e = self.prior[:3, :3] @ np.transpose(poses[:, :3, :3], (0, 2, 1))  # R0 Rᵀ = R(e)
+        e = Rotation.from_matrix(R_e).as_euler("xyz")
+        theta = np.concatenate([d, e], axis=1)
+        return np.all(np.abs(theta) <= self.half * (1.0 + 1e-9), axis=1)
 
     def _log_likelihood(self, poses: np.ndarray, touches: slice) -> np.ndarray:
         """(P, n) :func:`touch_log_likelihood` of the selected touches."""

@@ -15,9 +15,11 @@ Per episode (same protocol as :class:`agents.agent.TouchAgent`)::
   maximum). Choice ``"random"`` (agent ``mi_random``): a random candidate that hits the estimate,
   exactly as :class:`agents.RandomAgent` chooses, so the report separates what the belief gives
   from what the choice of touch gives.
-* Estimate: the hypothesis of highest likelihood; once ``min_tiqf_points`` contacts are known,
-  TIQF (no restarts: the belief already chose the basin) re-registers all contacts from it, and
-  the estimate is whichever of the two the full touch likelihood prefers.
+* Estimate: the posterior mean of the best mode (:meth:`agents.belief.PoseBelief.mode_mean`;
+  ``estimator="best"``: the hypothesis of highest likelihood); once ``min_tiqf_points`` contacts
+  are known, TIQF (no restarts: the belief already chose the basin) re-registers all contacts
+  from it, and the estimate is whichever of the two the posterior (touch likelihood within the
+  prior's support) prefers.
 """
 
 from __future__ import annotations

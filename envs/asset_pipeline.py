@@ -1,6 +1,6 @@
 """Build an object's assets from a mesh: reference surface, visual mesh, convex collision hulls.
 
-Pipeline (DESIGN.md §4), every step deterministic for a given input and ``seed``:
+Pipeline, every step deterministic for a given input and ``seed``:
 
 1. load the mesh (OBJ/STL/PLY/OFF), reject missing/broken/empty files (ValueError);
 2. repair it watertight with pymeshfix when it is not (keeps the largest component);
@@ -43,7 +43,7 @@ PIPELINE_VERSION = 1  #: bumped when the output changes (part of the cache key)
 #: Longest bounding-box side of the original Stanford bunny scan (m); the bundled bunny is
 #: built with this ``target_size`` and the other defaults of ``build_object_assets``.
 BUNNY_SIZE = 0.156
-#: The workspace is the cube [-WORKSPACE_HALF, WORKSPACE_HALF]^3 (m), DESIGN.md §2.
+#: The workspace is the cube [-WORKSPACE_HALF, WORKSPACE_HALF]^3 (m), the env's action bounds.
 WORKSPACE_HALF = 0.5
 #: Free space kept between the object's bounding sphere and the workspace faces (m).
 WORKSPACE_MARGIN = 0.1

@@ -43,6 +43,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--backend", choices=("process", "ray"), default="process")
     p.add_argument("--out", type=Path, default=ROOT / "runs" / "demo", help="output folder")
     p.add_argument("--videos", type=int, default=1, help="videos per criterion (runs 0..K-1)")
+    p.add_argument(
+        "--video-criteria", default=None, help="comma-separated criteria with videos (None: all)"
+    )
     p.add_argument("--seed", type=int, default=0, help="base seed of the paired runs")
     p.add_argument(
         "--object",
@@ -77,11 +80,15 @@ def main(argv: list[str] | None = None) -> None:
             backend=args.backend,
             videos=args.videos,
             settings=settings,
+            video_criteria=None
+            if args.video_criteria is None
+            else tuple(c.strip() for c in args.video_criteria.split(",") if c.strip()),
         )
     except ValueError as err:
         raise SystemExit(f"rollouts.py: error: {err}") from None
 
-    n = len(objects) * len(config.criteria) * (config.runs + config.videos)
+    n_videos = len(config.video_criteria or config.criteria) * config.videos
+    n = len(objects) * (len(config.criteria) * config.runs + n_videos)
     with tqdm(total=n, unit="episode", desc="rollouts") as bar:
 
         def progress(done: int, total: int, job) -> None:

@@ -60,6 +60,11 @@ def test_run_seeds_are_paired_and_distinct():
     assert all(len(s) == 1 for s in by_run.values())  # one seed per run, whatever the criterion
     assert [j.video is not None for j in jobs].count(True) == 3
     assert jobs[-1].video.endswith("videos/random_run0.mp4")
+    some = BatchConfig(criteria=("kl", "random"), runs=2, videos=2, video_criteria=("random",))
+    videos = [j.video for j in make_jobs(some, "out") if j.video is not None]
+    assert [v.rsplit("/", 1)[1] for v in videos] == ["random_run0.mp4", "random_run1.mp4"]
+    with pytest.raises(ValueError, match="video_criteria"):
+        BatchConfig(criteria=("kl",), video_criteria=("mi",))
 
 
 def test_paired_runs_share_pose_prior_and_random_touches(runner):

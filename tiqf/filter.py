@@ -5,14 +5,15 @@ rotation quaternion x is estimated by a Kalman filter on the pseudo-measurement 
 (eq. 7-8, corrected H in :mod:`tiqf.measurement`), the translation in closed form (eq. 14), and the
 correspondences are recomputed ICP-style (nearest model point under the current estimate).
 
-Choices made here, and why (DESIGN.md §3 pitfalls):
+Choices made here, and why (docs/math.md §2.4-§2.7):
 
 * **Pairs.** Centroid-referenced pairs ``s_i - s̄``, ``o_i - ō``, each point once. Minimizing
   Σ|s_i - R o_i - t|² over t leaves exactly Σ|(s_i - s̄) - R(o_i - ō)|², so these pairs carry the
   exact profile likelihood of R with per-axis variance σ² (all-pairs would count each point N - 1
-  times and make Σ overconfident by ~N/2). ρ keeps the DESIGN convention (ρ/4 = var(s_j - s_i) =
-  2σ², see :func:`rho_from_noise`), so the pair variance used is ρ/8, plus E[d²]/3 ≈ 0.47 h² for the
-  distance d from a surface point to the nearest of the model samples (median spacing h).
+  times and make Σ overconfident by ~N/2). ρ keeps the convention of docs/math.md §2.4
+  (ρ/4 = var(s_j - s_i) = 2σ², see :func:`rho_from_noise`), so the pair variance used is ρ/8,
+  plus E[d²]/3 ≈ 0.47 h² for the distance d from a surface point to the nearest of the model
+  samples (median spacing h).
 * **No double counting.** Every correspondence iteration, and every ``update``, restarts the Kalman
   update from the prior covariance Σ0 = σ0·I (centred at the latest estimate: with σ0 = 1e4 the
   prior mean has no weight) and fuses the N pairs once, as one stacked measurement, in information
@@ -82,7 +83,7 @@ _JAC = pseudo_measurement(np.eye(6)[:, :3], np.eye(6)[:, 3:])[:, 1:, :].reshape(
 def rho_from_noise(noise_std: float) -> float:
     """ρ (m²) of contact points with i.i.d. noise ``noise_std`` (m, std per axis): ρ = 8σ².
 
-    DESIGN.md §3 convention: with the unscaled H, ρ/4 is the variance of s_j - s_i, i.e. 2σ².
+    Convention (docs/math.md §2.4): with the unscaled H, ρ/4 is the variance of s_j - s_i = 2σ².
     """
     if not (np.isfinite(noise_std) and noise_std >= 0.0):
         raise ValueError(f"noise_std must be a finite standard deviation >= 0 m, got {noise_std!r}")

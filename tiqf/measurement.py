@@ -1,6 +1,6 @@
 """The TIQF pseudo-measurement model: corrected H_ji, Choukroun noise, tangent-space algebra.
 
-Symbols follow the paper (§II-A) and DESIGN.md §3. For a pair of correspondences with world
+Symbols follow the paper (§II-A) and docs/math.md §2. For a pair of correspondences with world
 difference ``s_ji`` and object-frame difference ``o_ji``, the Hamilton-product identity
 ``s̃_ji ⊗ x = x ⊗ õ_ji`` is linear in the rotation quaternion x (paper eq. 5-7, typos corrected)::
 
@@ -43,8 +43,9 @@ def skew(v: np.ndarray) -> np.ndarray:
 def pseudo_measurement(s_ji: np.ndarray, o_ji: np.ndarray) -> np.ndarray:
     """Corrected H_ji (..., 4, 4) of pair differences s_ji (world) and o_ji (object), both (..., 3).
 
-    ``H_ji x = 0`` for the true rotation quaternion x when s_ji = R o_ji (DESIGN.md §3; the paper's
-    eq. 7 prints ``[s_j + s_i + o_j + o_i]×`` and ``o_ij``, which are not translation invariant).
+    ``H_ji x = 0`` for the true rotation quaternion x when s_ji = R o_ji (docs/math.md §2.2; the
+    paper's eq. 7 prints ``[s_j + s_i + o_j + o_i]×`` and ``o_ij``, which are not translation
+    invariant).
     """
     d = s_ji - o_ji
     H = np.zeros(d.shape[:-1] + (4, 4))
