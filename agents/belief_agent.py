@@ -76,6 +76,7 @@ class BeliefAgent:
         plan_sigma: float = 1.0,
         plan_jitter: float = 0.0,
         hit_offset: float = 0.01,
+        aim: str = "belief",
         n_model_points: int = 20000,
         belief_kwargs: dict | None = None,
     ) -> None:
@@ -98,6 +99,9 @@ class BeliefAgent:
         self.estimator = estimator
         self.plan_sigma, self.plan_jitter = float(plan_sigma), float(plan_jitter)
         self.hit_offset = float(hit_offset)
+        if aim not in ("belief", "estimate"):
+            raise ValueError(f"aim must be 'belief' or 'estimate', got {aim!r}")
+        self.aim = aim
         self.tiqf_wins = 0
         self.sensor = SensorModel(noise_std=float(noise_std), tip_radius=float(tip_radius))
         self.caster = RayCaster(self.mesh)
@@ -140,10 +144,8 @@ class BeliefAgent:
         """Choose the next ray: (6,) float64 ``[origin (3) world m, unit direction (3)]``."""
         T = self.estimate
         start = time.perf_counter()
-        rays = self.sampler.sample(T, self.n_candidates, self.rng)  # (C, 6)
-        hits = hypothetical_contacts(self.caster, rays, T, 0.3, self.hit_offset)
-        hit = np.flatnonzero(np.isfinite(hits[:, 0]))
-        pool = hit if hit.size else np.arange(len(rays))
+        rays, hit = self._candidates(T)
+        pool = np.flatnonzero(hit) if hit.any() else np.arange(len(rays))
         if self.choice == "mi":
             scores = np.full(len(rays), -np.inf)
             scores[pool] = self.information(rays[pool])
@@ -157,13 +159,29 @@ class BeliefAgent:
         self._last_action = rays[index].copy()
         return rays[index].copy()
 
+    def _candidates(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate rays (C, 6) and which of them are in the pool (C,) bool: rays that hit their
+        box's pose robustly (cos θ >= 0.3, and ``hit_offset`` sideways in four directions).
+
+        ``aim="estimate"``: every box at the estimate T (as the paper agents). ``aim="belief"``:
+        ray i through the box of a hypothesis drawn by weight (systematic draws), so the rays go
+        where the object may be, not only where the estimate says (a small object far from the
+        estimate is otherwise missed by most rays)."""
+        C = self.n_candidates
+        if self.aim == "estimate":
+            rays = self.sampler.sample(T, C, self.rng)  # (C, 6)
+            hits = hypothetical_contacts(self.caster, rays, T, 0.3, self.hit_offset)
+            return rays, np.isfinite(hits[:, 0])
+        pick = _systematic(self.belief.weights, C, self.rng)
+        rays, o_obj, d_obj = self.sampler.sample_at(self.belief.poses[pick], self.rng)
+        return rays, self.caster.robust_hits_object_frame(o_obj, d_obj, self.hit_offset, 0.3)
+
     def information(self, rays: np.ndarray) -> np.ndarray:
         """I(Z; K) (C,) nats of candidate rays (C, 6) over ``n_plan`` hypotheses drawn by weight."""
         b = self.belief
         w = b.weights
         if b.K > self.n_plan:  # systematic draws by weight: equal weights, duplicates add up
-            positions = (self.rng.uniform() + np.arange(self.n_plan)) / self.n_plan
-            pick = np.minimum(np.searchsorted(np.cumsum(w), positions), b.K - 1)
+            pick = _systematic(w, self.n_plan, self.rng)
             poses, w = b.poses[pick], np.full(self.n_plan, 1.0 / self.n_plan)
             theta = b.theta[pick]
         else:
@@ -230,6 +248,12 @@ class BeliefAgent:
         """(3, 3) covariance (rad²) of the body-frame rotation error vector log(R̂ᵀ R) about the
         estimate, from the belief's hypotheses."""
         return self.belief.rotation_covariance(self.estimate)
+
+
+def _systematic(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n,) indices drawn by systematic resampling of ``weights`` (K,) (normalized)."""
+    positions = (rng.uniform() + np.arange(n)) / n
+    return np.minimum(np.searchsorted(np.cumsum(weights), positions), len(weights) - 1)
 
 
 def rotation_error_vector(T_est: np.ndarray, T_true: np.ndarray) -> np.ndarray:

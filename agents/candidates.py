@@ -8,13 +8,17 @@ that face's inward normal d (optionally tilted by a small random angle): the pap
 start is moved back along the line, to where the line enters the *safety sphere*: centred on the
 estimated object origin, radius = (farthest box corner from the object origin) + ``margin``.
 
-Why this start: the env rejects a ray whose origin lies inside the *true* object. Every point of
-the object lies within the corner radius of its true origin, and every origin lies at least corner
-radius + margin from the estimated origin, so an origin can only be inside the true object if the
-estimate's translation is off by more than ``margin``, whatever its rotation error. With the
-paper's prior (±50 mm per axis, at most 87 mm in norm) the default :data:`DEFAULT_MARGIN` = 0.12 m
-rules it out for the prior and for any later estimate within 0.12 m; for the bunny the origins lie
-within 0.27 m + |t̂| of the world origin, well inside the ±0.5 m workspace.
+Why this start: a touch should start in free space. The env executes every action in its space
+(an origin inside or touching the object is a *blocked start*: the finger meets the surface on
+its way to the origin, see ``envs.probe``), so nothing here relies on the env rejecting a ray; but
+a blocked start measures the object from behind the commanded origin, which no planner here
+models. Every point of the object lies within the corner radius of its true origin, and every
+origin lies at least corner radius + margin from the estimated origin, so an origin can only be
+inside (or within the tip radius of) the true object if the estimate's translation is off by more
+than ``margin`` minus the tip radius, whatever its rotation error. With the paper's prior (±50 mm
+per axis, at most 87 mm in norm) the default :data:`DEFAULT_MARGIN` = 0.12 m rules it out for the
+prior and for any later estimate within 0.11 m; for the bunny the origins lie within 0.27 m + |t̂|
+of the world origin, well inside the ±0.5 m workspace.
 
 The workspace is never clipped. A start point outside the workspace cube is moved *forward along
 its own ray* (same line) to just inside the cube, never past its box face; a ray for which that is
@@ -170,6 +174,42 @@ class BoxRaySampler:
             f"{self.workspace_half} m around the box at translation {T[:3, 3].tolist()}: the "
             f"estimate is too close to the workspace boundary for margin {self.margin} m"
         )
+
+    def sample_at(
+        self, poses: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One candidate per pose: ray i passes through a face of the box placed at ``poses[i]``
+        (e.g. pose hypotheses drawn from a belief, so the rays go where the object may be).
+
+        Args:
+            poses: (n, 4, 4) T_world_object, n >= 1. rng: the caller's generator.
+
+        Returns:
+            rays (n, 6) world ``[origin, unit direction]`` placed like :meth:`sample`'s, and the
+            same lines in each pose's object frame: origins (n, 3), directions (n, 3) (m).
+        """
+        poses = np.asarray(poses, dtype=np.float64)
+        if poses.ndim != 3 or poses.shape[1:] != (4, 4) or not np.all(np.isfinite(poses)):
+            raise ValueError(f"poses must be finite (n, 4, 4) transforms, got {poses.shape}")
+        n = len(poses)
+        rays, o_all, d_all = np.empty((n, 6)), np.empty((n, 3)), np.empty((n, 3))
+        todo = np.arange(n)
+        for _ in range(_MAX_RESAMPLE_ROUNDS):
+            o_obj, d_obj, back = self.sample_object_frame(len(todo), rng)
+            R, t = poses[todo, :3, :3], poses[todo, :3, 3]
+            origin = np.einsum("nij,nj->ni", R, o_obj) + t  # s = R o + t, world m
+            direction = np.einsum("nij,nj->ni", R, d_obj)
+            advance = self._advance_into_workspace(origin, direction)
+            ok = advance <= back  # never past the box face; same line
+            rays[todo[ok], :3] = origin[ok] + advance[ok, None] * direction[ok]
+            rays[todo[ok], 3:] = direction[ok]
+            o_all[todo[ok]] = o_obj[ok] + advance[ok, None] * d_obj[ok]
+            d_all[todo[ok]] = d_obj[ok]
+            todo = todo[~ok]
+            if todo.size == 0:
+                return rays, o_all, d_all
+        raise ValueError(f"could not place candidate rays inside the workspace cube at {todo.size} "
+                         f"poses (half side {self.workspace_half} m, margin {self.margin} m)")  # fmt: skip
 
     def _advance_into_workspace(self, origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """Smallest s >= 0 with origin + s * direction strictly inside the cube (slab method).

@@ -112,6 +112,25 @@ class RayCaster:
         cos_inc[index_ray] = -np.einsum("ij,ij->i", self._face_normals[index_tri], d[index_ray])
         return points.reshape(K, C, 3), cos_inc.reshape(K, C)
 
+    def robust_hits_object_frame(
+        self, origins: np.ndarray, directions: np.ndarray, offset: float, min_cos: float
+    ) -> np.ndarray:
+        """(n,) whether object-frame rays (origins (n, 3), unit directions (n, 3)) hit the mesh
+        with cos(incidence) >= ``min_cos`` and still hit when shifted by ``offset`` (m) along
+        ±u, ±v perpendicular to them (the test of :func:`robust_hits`, per ray in its own frame).
+        """
+        tri = self._intersector.intersects_first(origins, directions)  # -1: miss
+        ok = tri >= 0
+        cos = -np.einsum("ij,ij->i", self._face_normals[np.maximum(tri, 0)], directions)
+        ok &= cos >= min_cos
+        if offset > 0.0 and ok.any():
+            u, v = perpendicular_frames(directions[ok])
+            shifted = origins[ok][None] + offset * np.stack([u, -u, v, -v])  # (4, m, 3)
+            d = np.broadcast_to(directions[ok], shifted.shape).reshape(-1, 3)
+            side = self._intersector.intersects_first(shifted.reshape(-1, 3), d) >= 0
+            ok[ok] = side.reshape(4, -1).all(axis=0)
+        return ok
+
     def cast_poses_travel(
         self, rays: np.ndarray, poses: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- demo-results:begin -->", "<!-- demo-results:end -->"
+ANSWER = ("<!-- answer:begin -->", "<!-- answer:end -->")
 PLOTS = ("errors_vs_touches.png", "adi_boxplots.png")
 
 
@@ -51,19 +52,34 @@ def results_block(run_dir: Path, docs_rel: str, still: str | None = None) -> str
     return "\n".join(lines)
 
 
-def replace_block(readme: str, block: str) -> str:
-    """``readme`` with the text between the markers replaced by ``block``."""
-    if BEGIN not in readme or END not in readme:
-        raise ValueError(f"README lacks the markers {BEGIN!r} ... {END!r}")
-    head, rest = readme.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    return f"{head}{BEGIN}\n{block}\n{END}{tail}"
+def replace_block(readme: str, block: str, markers: tuple[str, str] = (BEGIN, END)) -> str:
+    """``readme`` with the text between the ``markers`` replaced by ``block``."""
+    begin, end = markers
+    if begin not in readme or end not in readme:
+        raise ValueError(f"README lacks the markers {begin!r} ... {end!r}")
+    head, rest = readme.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return f"{head}{begin}\n{block}\n{end}{tail}"
+
+
+def answer_block(objects_dir: Path, rel: str) -> str:
+    """The per-object answer tables of a ``rollouts.py --object a,b,...`` run, headings demoted."""
+    config = json.loads(next(objects_dir.glob("*/config.json")).read_text())
+    text = (objects_dir / "summary.md").read_text().strip().split("\n", 1)[1].strip()
+    text = re.sub(r"^(#+) ", lambda m: "#" * (len(m.group(1)) + 2) + " ", text, flags=re.M)
+    rev = (config.get("git") or {}).get("revision") or "unknown"
+    return (
+        f"From `{rel}/summary.md` (git {rev[:10]}, seed {config['seed']}; each object's full "
+        f"report and plots are in `{rel}/<object>/`).\n\n{text}"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("run_dir", type=Path, help="output folder of scripts/rollouts.py")
     p.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    p.add_argument("--answer", type=Path, default=ROOT / "docs" / "objects30",
+                   help="a several-object run whose answer tables lead the README")  # fmt: skip
     args = p.parse_args(argv)
     for name in ("summary.md", "config.json", *(f"plots/{n}" for n in PLOTS)):
         if not (args.run_dir / name).is_file():
@@ -73,7 +89,7 @@ def main(argv: list[str] | None = None) -> None:
     for name in PLOTS:
         shutil.copyfile(args.run_dir / "plots" / name, docs / name)
     shutil.copyfile(args.run_dir / "summary.md", docs / "summary.md")
-    videos = sorted((args.run_dir / "videos").glob("*.mp4"))
+    videos = sorted((args.run_dir / "videos").glob("*.mp4"), key=lambda v: v.name != "mi_run0.mp4")
     still = None
     if videos:
         frame = video_still(videos[0], docs / "episode_frame.png").name
@@ -81,8 +97,11 @@ def main(argv: list[str] | None = None) -> None:
             f"![episode frame](docs/demo/{frame}) *A frame of `videos/{videos[0].name}`: "
             "truth red, prior blue, estimate green, the probe's ray blue, contacts black.*"
         )
-    block = results_block(args.run_dir, "docs/demo", still)
-    args.readme.write_text(replace_block(args.readme.read_text(), block))
+    readme = replace_block(args.readme.read_text(), results_block(args.run_dir, "docs/demo", still))
+    if (args.answer / "summary.md").is_file():
+        rel = args.answer.resolve().relative_to(ROOT).as_posix()
+        readme = replace_block(readme, answer_block(args.answer, rel), ANSWER)
+    args.readme.write_text(readme)
 
 
 if __name__ == "__main__":

@@ -152,3 +152,23 @@ def test_workspace_matches_the_env_action_space():
     np.testing.assert_array_equal(env.action_space.high[:3], WORKSPACE_HALF)
     np.testing.assert_array_equal(env.action_space.low[:3], -WORKSPACE_HALF)
     env.close()
+
+
+def test_sample_at_places_one_ray_per_pose_through_its_box():
+    import trimesh
+
+    from agents.planner import RayCaster
+
+    mesh = trimesh.creation.box((0.1, 0.06, 0.04))
+    sampler = BoxRaySampler(mesh.bounds)
+    poses = np.repeat(np.eye(4)[None], 40, axis=0)
+    poses[:, :3, 3] = np.random.default_rng(0).uniform(-0.3, 0.3, (40, 3))  # near the walls too
+    rays, o_obj, d_obj = sampler.sample_at(poses, np.random.default_rng(1))
+    assert np.all(np.abs(rays[:, :3]) < 0.5)
+    for i in range(40):  # the world ray is the object-frame ray moved by its own pose
+        np.testing.assert_allclose(poses[i, :3, :3] @ o_obj[i] + poses[i, :3, 3], rays[i, :3])
+        np.testing.assert_allclose(poses[i, :3, :3] @ d_obj[i], rays[i, 3:])
+    hits = RayCaster(mesh).robust_hits_object_frame(o_obj, d_obj, 0.0, 0.0)
+    assert hits.all()  # every ray passes through a face of its box: the box itself
+    edge = RayCaster(mesh).robust_hits_object_frame(o_obj, d_obj, 0.02, 0.0)
+    assert 0 < edge.sum() < 40  # 2 cm sideways leaves the 4-6 cm faces for some rays
