@@ -208,8 +208,10 @@ class BoxRaySampler:
             todo = todo[~ok]
             if todo.size == 0:
                 return rays, o_all, d_all
-        raise ValueError(f"could not place candidate rays inside the workspace cube at {todo.size} "
-                         f"poses (half side {self.workspace_half} m, margin {self.margin} m)")  # fmt: skip
+        raise ValueError(
+            f"could not place candidate rays inside the workspace cube at {todo.size} poses "
+            f"(half side {self.workspace_half} m, margin {self.margin} m)"
+        )
 
     def _advance_into_workspace(self, origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """Smallest s >= 0 with origin + s * direction strictly inside the cube (slab method).
