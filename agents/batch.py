@@ -1,50 +1,48 @@
-"""Batch rollouts: criteria x runs paired episodes on a process pool, streamed to ``results.csv``.
+"""Batch rollouts: criteria x runs paired episodes on a backend, streamed to ``results.csv``.
 
-:func:`run_batch` builds the job list (:func:`make_jobs`: run-major, so an interrupted batch holds
-complete pairs of criteria first; video episodes last), runs it on a backend and writes, under the
-output folder,
+:func:`run_batch` = :func:`prepare_batch` (every check, nothing written) + :func:`execute_batch`.
+It builds the job list (:func:`make_jobs`: run-major, so an interrupted batch holds complete pairs
+of criteria first; video episodes last), runs it on a backend (:mod:`agents.backends`) and writes,
+under the output folder,
 
 - ``config.json``: every setting, the per-run seeds, package versions, git revision, machine
-  (written first, completed with the wall time at the end);
+  (written first with ``finished: false``, completed with the wall time at the end);
 - ``results.csv``: one row per episode x touch (:data:`agents.rollout.CSV_COLUMNS`), appended and
   flushed as each episode finishes, so an interrupted batch keeps what finished; sorted by
-  (criterion, run, touch) once every episode is in;
+  (criterion, run, touch) at the end;
 - ``videos/{criterion}_run{r}.mp4`` for runs 0..K-1 (extra episodes with the same seeds);
 - ``summary.md`` and ``plots/`` (:func:`agents.report.write_report`).
 
-Backends: ``"process"`` (default) is a ``concurrent.futures.ProcessPoolExecutor`` whose workers are
-started with ``spawn`` (a forked child of a process that rendered through EGL hangs); each worker
-builds its env once and reuses it. ``"ray"`` runs the same jobs on Ray actors (optional extra
-``tactilepose[ray]``, imported only when chosen). ``"serial"`` runs in this process (debugging,
-tests).
+A folder that is not empty is refused unless ``existing`` is ``"overwrite"`` or ``"resume"``
+(:mod:`agents.results_dir` defines both and what "the same configuration" is). On Ctrl-C
+(KeyboardInterrupt) the finished rows are kept, ``config.json`` says ``interrupted`` and the
+summary and plots of what finished are written before the interrupt goes on; any other error
+(e.g. :class:`agents.backends.WorkerDied`) keeps the finished rows and writes no summary.
 """
 
 from __future__ import annotations
 
-import csv
-import json
-import multiprocessing
 import os
 import time
-from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections.abc import Callable
 from contextlib import closing
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 
+from agents import results_dir as rd
+from agents.backends import BACKENDS, RUNNERS, Job, WorkerDied, import_ray
 from agents.provenance import describe_object_and_defaults, git_revision, machine, package_versions
 from agents.rollout import (
     CRITERIA,
     CSV_COLUMNS,
     METRIC_POINTS_SEED,
-    EpisodeRunner,
     EpisodeSpec,
     RolloutSettings,
     run_seed,
 )
 
-BACKENDS = ("process", "ray", "serial")
+__all__ = ["BACKENDS", "BatchConfig", "BatchPlan", "BatchResult", "Job", "WorkerDied"]
 
 
 def default_workers() -> int:
@@ -55,7 +53,8 @@ def default_workers() -> int:
 @dataclass(frozen=True)
 class BatchConfig:
     """A batch: ``criteria`` x ``runs`` episodes plus ``videos`` video episodes per criterion of
-    ``video_criteria`` (None: every criterion)."""
+    ``video_criteria`` (None: every criterion). ``ray_address``: the Ray cluster to connect to
+    (backend ``"ray"`` only; None: an initialised Ray or a new local one)."""
 
     criteria: tuple[str, ...] = CRITERIA
     runs: int = 6
@@ -65,6 +64,7 @@ class BatchConfig:
     videos: int = 1
     settings: RolloutSettings = field(default_factory=RolloutSettings)
     video_criteria: tuple[str, ...] | None = None
+    ray_address: str | None = None
 
     def __post_init__(self) -> None:
         crits = tuple(self.criteria)
@@ -87,6 +87,10 @@ class BatchConfig:
                 raise ValueError(f"video_criteria {vids} must be among the criteria {crits}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        if self.ray_address is not None and self.backend != "ray":
+            raise ValueError(
+                f"ray_address {self.ray_address!r} needs backend 'ray', got {self.backend!r}"
+            )
 
     def to_dict(self) -> dict:
         return {
@@ -95,23 +99,17 @@ class BatchConfig:
             "seed": self.seed,
             "workers": self.workers,
             "backend": self.backend,
+            "ray_address": self.ray_address,
             "videos": self.videos,
             "video_criteria": list(self.video_criteria or self.criteria),
             "settings": self.settings.to_dict(),
         }
 
 
-@dataclass(frozen=True)
-class Job:
-    """One episode to run; ``video`` is the mp4 path for a video episode, else None (numbers)."""
-
-    spec: EpisodeSpec
-    video: str | None = None
-
-
 @dataclass
 class BatchResult:
-    """What :func:`run_batch` wrote: paths, the episode count and the wall time (s)."""
+    """What :func:`run_batch` wrote: paths, the episodes in the folder (``ran`` of them by this
+    call, the others kept from before on resume) and this call's wall time (s)."""
 
     out_dir: Path
     csv_path: Path
@@ -119,6 +117,22 @@ class BatchResult:
     videos: list[Path]
     episodes: int
     wall_s: float
+    ran: int = 0
+
+
+@dataclass
+class BatchPlan:
+    """A checked batch, ready for :func:`execute_batch`: ``jobs`` still to run of ``total``,
+    ``kept`` rows of the finished episodes (resume), the ``cfg`` to write as config.json."""
+
+    config: BatchConfig
+    out: Path
+    existing: str
+    jobs: list[Job]
+    total: int
+    kept: list[dict]
+    cfg: dict
+    diameter: float
 
 
 def make_jobs(config: BatchConfig, out_dir: str | Path) -> list[Job]:
@@ -134,169 +148,12 @@ def make_jobs(config: BatchConfig, out_dir: str | Path) -> list[Job]:
     return jobs
 
 
-class JobRunner:
-    """Runs jobs in one process; builds the headless and (lazily) the rendering env once each."""
-
-    def __init__(self, settings: RolloutSettings) -> None:
-        self.settings = settings
-        self._runners: dict[bool, EpisodeRunner] = {}
-
-    def runner(self, render: bool) -> EpisodeRunner:
-        if render not in self._runners:
-            self._runners[render] = EpisodeRunner(self.settings, render=render)
-        return self._runners[render]
-
-    def run(self, job: Job) -> tuple[Job, list[dict]]:
-        """Numbers job -> its rows; video job -> writes the mp4 and returns no rows."""
-        if job.video is None:
-            return job, self.runner(False).run(job.spec)
-        from agents.video import record_episode
-
-        record_episode(self.runner(True), job.spec, job.video)
-        return job, []
-
-    def close(self) -> None:
-        for r in self._runners.values():
-            r.close()
-        self._runners.clear()
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
-_WORKER: JobRunner | None = None
-
-
-def _single_threaded_gl() -> None:
-    """One rasterizer thread per worker: the workers already use the cores.
-
-    Mesa's software rasterizer (llvmpipe, what EGL gives on a machine without a GPU) otherwise
-    starts a thread per core in every worker; on 2 cores two rendering workers then ran 20 %
-    slower than with one thread each. Ignored by GPU drivers; an explicit setting wins.
-    """
-    os.environ.setdefault("LP_NUM_THREADS", "1")
-
-
-def _init_worker(settings: RolloutSettings) -> None:
-    global _WORKER
-    _single_threaded_gl()
-    _WORKER = JobRunner(settings)
-
-
-class _RayJobRunner(JobRunner):
-    def __init__(self, settings: RolloutSettings) -> None:
-        _single_threaded_gl()
-        super().__init__(settings)
-
-
-def _run_in_worker(job: Job) -> tuple[Job, list[dict]]:
-    assert _WORKER is not None, "worker not initialised"
-    return _WORKER.run(job)
-
-
-def _serial(jobs: list[Job], config: BatchConfig) -> Iterator[tuple[Job, list[dict]]]:
-    runner = JobRunner(config.settings)
-    try:
-        for job in jobs:
-            yield runner.run(job)
-    finally:
-        runner.close()
-
-
-def _process(jobs: list[Job], config: BatchConfig) -> Iterator[tuple[Job, list[dict]]]:
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(
-        max_workers=min(config.workers, len(jobs)),
-        mp_context=ctx,
-        initializer=_init_worker,
-        initargs=(config.settings,),
-    )
-    finished, pending = False, set()
-    try:
-        pending = {pool.submit(_run_in_worker, job) for job in jobs}
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield fut.result()
-        finished = True
-    finally:
-        if not finished:  # interrupted or failed: drop the queue, stop the running episodes now
-            for fut in pending:
-                fut.cancel()
-            for proc in list((pool._processes or {}).values()):  # no public API before 3.14
-                proc.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _ray(jobs: list[Job], config: BatchConfig) -> Iterator[tuple[Job, list[dict]]]:
-    try:
-        import ray
-        from ray.util import ActorPool
-    except ImportError as err:
-        raise ImportError(
-            "backend='ray' needs Ray, an optional dependency: pip install 'tactilepose[ray]' "
-            "(or use backend='process')"
-        ) from err
-    if not ray.is_initialized():
-        ray.init(num_cpus=config.workers, include_dashboard=False, log_to_driver=False)
-    actor = ray.remote(num_cpus=1)(_RayJobRunner)
-    actors = [actor.remote(config.settings) for _ in range(min(config.workers, len(jobs)))]
-    yield from ActorPool(actors).map_unordered(lambda a, job: a.run.remote(job), jobs)
-
-
-class CsvStream:
-    """``results.csv`` written row by row: header first, each episode's rows flushed at once."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self._file = path.open("w", newline="")
-        self._writer = csv.DictWriter(self._file, fieldnames=CSV_COLUMNS)
-        self._writer.writeheader()
-        self._file.flush()
-
-    def write(self, rows: Iterable[dict]) -> None:
-        self._writer.writerows(rows)
-        self._file.flush()
-        os.fsync(self._file.fileno())
-
-    def close(self) -> None:
-        self._file.close()
-
-    def sort(self, criteria: tuple[str, ...]) -> None:
-        """Rewrite the file sorted by (criterion in ``criteria`` order, run, touch), atomically."""
-        with self.path.open(newline="") as f:
-            rows = list(csv.DictReader(f))
-        order = {c: i for i, c in enumerate(criteria)}
-        rows.sort(key=lambda r: (order[r["criterion"]], int(r["run"]), int(r["touch"])))
-        tmp = self.path.with_suffix(".csv.tmp")
-        with tmp.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
-            w.writeheader()
-            w.writerows(rows)
-        os.replace(tmp, self.path)
-
-
-def run_batch(
-    config: BatchConfig,
-    out_dir: str | Path,
-    progress: Callable[[int, int, Job], None] | None = None,
-    report: bool = True,
-) -> BatchResult:
-    """Run the batch of ``config`` and write its outputs under ``out_dir`` (see module docstring).
-
-    Args:
-        config: the batch.
-        out_dir: output folder (created; existing results.csv / config.json are overwritten).
-        progress: called in this process as ``progress(done, total, job)`` after each episode.
-            An exception it raises stops the batch; ``results.csv`` keeps the finished episodes.
-        report: also write ``summary.md`` and the plots at the end.
-    """
-    start = time.perf_counter()
-    out = Path(out_dir).resolve()
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = make_jobs(config, out)
-    if config.videos:
-        (out / "videos").mkdir(exist_ok=True)
-    described = describe_object_and_defaults(config.settings)
-    diameter = described["object_diameter_m"]
-    cfg = {
+def _config_json(config: BatchConfig, out: Path, described: dict) -> dict:
+    return {
         **config.to_dict(),
         "out": str(out),
         "run_seeds": [run_seed(config.seed, r) for r in range(config.runs)],
@@ -306,36 +163,167 @@ def run_batch(
         "packages": package_versions(),
         "git": git_revision(),
         "machine": machine(),
-        "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "started_utc": _now(),
         "finished": False,
     }
-    config_path = out / "config.json"
-    config_path.write_text(json.dumps(cfg, indent=2, default=repr) + "\n")
 
-    backend = {"process": _process, "ray": _ray, "serial": _serial}[config.backend]
-    stream = CsvStream(out / "results.csv")
-    done = 0
-    try:
-        # closing(): an exception here (e.g. from progress) cancels the episodes not yet started
-        with closing(backend(jobs, config)) as results:
-            for job, rows in results:
-                stream.write(rows)
-                done += 1
-                if progress is not None:
-                    progress(done, len(jobs), job)
-    finally:
-        stream.close()
-    stream.sort(config.criteria)
 
-    wall = time.perf_counter() - start
-    cfg.update(finished=True, episodes=done, wall_s=round(wall, 2))
-    config_path.write_text(json.dumps(cfg, indent=2, default=repr) + "\n")
-    if report:
+def prepare_batch(config: BatchConfig, out_dir: str | Path, existing: str = "refuse") -> BatchPlan:
+    """Check everything about a batch before anything is written; ValueError (bad folder, object,
+    different configuration on resume) or ImportError (backend ``ray`` without Ray).
+
+    Args:
+        config: the batch.
+        out_dir: output folder (created by :func:`execute_batch`).
+        existing: ``"refuse"``, ``"overwrite"`` or ``"resume"`` a folder that is not empty
+            (:mod:`agents.results_dir`).
+    """
+    rd.check_existing(existing)
+    out = Path(out_dir).resolve()
+    rd.check_writable(out)
+    if config.backend == "ray":
+        import_ray()
+    if existing == "refuse":
+        rd.refuse_non_empty(out)
+    described = describe_object_and_defaults(config.settings)  # ValueError for a bad object
+    jobs = make_jobs(config, out)
+    cfg = _config_json(config, out, described)
+    kept: list[dict] = []
+    if existing == "resume" and not rd.is_empty(out):
+        old = rd.read_config(out)
+        rd.check_same_configuration(out, old, cfg)
+        kept = rd.complete_episodes(out / "results.csv", config.settings.touches)
+        cfg["started_utc"] = old.get("started_utc", cfg["started_utc"])
+        cfg["resumed_utc"] = [*old.get("resumed_utc", []), _now()]
+        done = {(r["criterion"], int(r["run"])) for r in kept}
+    else:
+        done = set()
+    todo = [
+        j
+        for j in jobs
+        if not (Path(j.video).is_file() if j.video else (j.spec.criterion, j.spec.run) in done)
+    ]
+    diameter = described["object_diameter_m"]
+    return BatchPlan(config, out, existing, todo, len(jobs), kept, cfg, diameter)
+
+
+def _finish(plan: BatchPlan, stream: rd.CsvStream, ran: int, wall: float, report: bool) -> int:
+    """Sort the CSV, complete config.json, write the report; returns the episodes now done."""
+    n_rows = stream.sort(plan.config.criteria)
+    episodes = plan.total - len(plan.jobs) + ran
+    cfg = plan.cfg | {"episodes": episodes, "wall_s": round(wall, 2)}
+    interrupted = episodes < plan.total
+    cfg.update(finished=not interrupted, **({"interrupted": True} if interrupted else {}))
+    rd.write_json_atomic(plan.out / "config.json", cfg)
+    if report and n_rows:
         from agents.report import write_report
 
-        write_report(out, diameter, config.settings.n_random_touches, config.settings.preset)
-    videos = [Path(j.video) for j in jobs if j.video is not None]
-    return BatchResult(out, out / "results.csv", config_path, videos, done, wall)
+        note = f"Interrupted: {episodes} of {plan.total} episodes finished." if interrupted else ""
+        s = plan.config.settings
+        write_report(plan.out, plan.diameter, s.n_random_touches, s.preset, note=note)
+    return episodes
+
+
+def execute_batch(
+    plan: BatchPlan, progress: Callable[[int, int, Job], None] | None = None, report: bool = True
+) -> BatchResult:
+    """Run a :func:`prepare_batch` plan: write config.json, stream the rows, then the report.
+
+    Args:
+        plan: the checked batch.
+        progress: called in this process as ``progress(done, total, job)`` after each episode
+            (``total``: the episodes this call runs). An exception it raises stops the batch;
+            ``results.csv`` keeps the finished episodes.
+        report: also write ``summary.md`` and the plots at the end.
+    """
+    start = time.perf_counter()
+    out, config = plan.out, plan.config
+    if plan.existing == "overwrite":
+        rd.remove_outputs(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if config.videos:
+        (out / "videos").mkdir(exist_ok=True)
+    rd.write_json_atomic(out / "config.json", plan.cfg)
+    stream = rd.CsvStream(out / "results.csv", plan.kept)
+    ran = 0
+    try:
+        if plan.jobs:  # closing(): an exception here cancels the episodes not yet started
+            with closing(RUNNERS[config.backend](plan.jobs, config)) as results:
+                for job, rows in results:
+                    stream.write(rows)
+                    ran += 1
+                    if progress is not None:
+                        progress(ran, len(plan.jobs), job)
+    except KeyboardInterrupt:
+        stream.close()
+        _finish(plan, stream, ran, time.perf_counter() - start, report)
+        raise
+    finally:
+        stream.close()
+    wall = time.perf_counter() - start
+    episodes = _finish(plan, stream, ran, wall, report)
+    videos = [Path(j.video) for j in make_jobs(config, out) if j.video is not None]
+    return BatchResult(out, out / "results.csv", out / "config.json", videos, episodes, wall, ran)
+
+
+def run_batch(
+    config: BatchConfig,
+    out_dir: str | Path,
+    progress: Callable[[int, int, Job], None] | None = None,
+    report: bool = True,
+    existing: str = "refuse",
+) -> BatchResult:
+    """Run the batch of ``config`` into ``out_dir``: :func:`prepare_batch` (``existing``) then
+    :func:`execute_batch` (``progress``, ``report``); see the module docstring."""
+    return execute_batch(prepare_batch(config, out_dir, existing), progress, report)
+
+
+@dataclass
+class ObjectsPlan:
+    """Checked batches of :func:`run_objects`: one plan per object folder ``out/<name>``."""
+
+    out: Path
+    names: list[str]
+    plans: list[BatchPlan]
+    existing: str
+
+
+def prepare_objects(
+    config: BatchConfig, objects: list[str], out_dir: str | Path, existing: str = "refuse"
+) -> ObjectsPlan:
+    """:func:`prepare_batch` for each object, into ``out_dir/<name>/``; ``existing`` applies to
+    ``out_dir`` (refuse it if not empty) and to each object folder (resume, overwrite)."""
+    rd.check_existing(existing)
+    names = [Path(o).stem if ("/" in o or "." in o) else o for o in objects]
+    if not objects or len(set(names)) != len(names):
+        raise ValueError(f"objects must be distinct names or paths, got {objects}")
+    out = Path(out_dir).resolve()
+    rd.check_writable(out)
+    if existing == "refuse":
+        rd.refuse_non_empty(out)
+    configs = [replace(config, settings=replace(config.settings, object=o)) for o in objects]
+    plans = [prepare_batch(c, out / n, existing) for c, n in zip(configs, names, strict=True)]
+    return ObjectsPlan(out, names, plans, existing)
+
+
+def execute_objects(
+    plan: ObjectsPlan, progress: Callable[[int, int, Job], None] | None = None
+) -> list[BatchResult]:
+    """Run an :func:`prepare_objects` plan, then write ``out/summary.md`` (every object's answer
+    table, :func:`agents.comparison.objects_markdown`). Overwrite also removes the batch folders
+    of objects no longer run."""
+    from agents.comparison import objects_markdown
+    from agents.report import LABELS, load_results
+
+    if plan.existing == "overwrite":
+        rd.remove_outputs(plan.out)
+        for folder in rd.batch_folders(plan.out):
+            if folder.name not in plan.names:
+                rd.remove_batch_folder(folder)
+    results = [execute_batch(p, progress) for p in plan.plans]
+    tables = {n: load_results(r.csv_path) for n, r in zip(plan.names, results, strict=True)}
+    rd.write_text_atomic(plan.out / "summary.md", objects_markdown(tables, LABELS))
+    return results
 
 
 def run_objects(
@@ -343,27 +331,15 @@ def run_objects(
     objects: list[str],
     out_dir: str | Path,
     progress: Callable[[int, int, Job], None] | None = None,
+    existing: str = "refuse",
 ) -> list[BatchResult]:
     """:func:`run_batch` of ``config`` once per object (the same seeds), into ``out_dir/<name>/``,
     then ``out_dir/summary.md``: the answer table of every object
-    (:func:`agents.comparison.objects_markdown`).
+    (:func:`agents.comparison.objects_markdown`). Every object is checked before any runs.
 
     Args:
         config: the batch; its ``settings.object`` is replaced by each of ``objects``.
         objects: bundled names or mesh paths (distinct); a path's folder is named by its stem.
-        out_dir, progress: as for :func:`run_batch`.
+        out_dir, progress, existing: as for :func:`run_batch`.
     """
-    from dataclasses import replace
-
-    from agents.comparison import objects_markdown
-    from agents.report import LABELS, load_results
-
-    names = [Path(o).stem if ("/" in o or "." in o) else o for o in objects]
-    if not objects or len(set(names)) != len(names):
-        raise ValueError(f"objects must be distinct names or paths, got {objects}")
-    configs = [replace(config, settings=replace(config.settings, object=o)) for o in objects]
-    out = Path(out_dir).resolve()
-    results = [run_batch(c, out / n, progress) for c, n in zip(configs, names, strict=True)]
-    tables = {n: load_results(r.csv_path) for n, r in zip(names, results, strict=True)}
-    (out / "summary.md").write_text(objects_markdown(tables, LABELS))
-    return results
+    return execute_objects(prepare_objects(config, objects, out_dir, existing), progress)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,7 @@ import numpy as np
 from agents import AGENT_NAMES
 from agents.claims import SUCCESS_ADI_M, check_claims
 from agents.comparison import answer_table
+from agents.results_dir import write_text_atomic
 from agents.rollout import CSV_COLUMNS
 
 CHECKPOINTS = (5, 10, 15, 20, 30)
@@ -349,31 +351,45 @@ def plot_adi_boxplots(res: Results, path: str | Path) -> Path:
 
 
 def _save(fig, path: str | Path) -> Path:
+    """Save ``fig`` to a temporary file beside ``path``, then rename it over ``path``."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, dpi=110)
     plt.close(fig)
+    os.replace(tmp, path)
     return path
 
 
 def write_report(
-    out_dir: str | Path, diameter: float, n_random_touches: int = 3, preset: str | None = None
+    out_dir: str | Path,
+    diameter: float,
+    n_random_touches: int = 3,
+    preset: str | None = None,
+    note: str = "",
 ) -> Results:
-    """Write ``summary.md`` and ``plots/*.png`` under ``out_dir`` from ``out_dir/results.csv``.
+    """Write ``summary.md`` and ``plots/*.png`` under ``out_dir`` from ``out_dir/results.csv``,
+    each to a temporary file renamed over the target.
 
     Args:
         out_dir: batch output folder holding ``results.csv``.
         diameter: object diameter (m), for the 10 %-of-diameter success rate.
         n_random_touches: random touches before registration (timing medians skip them).
+        preset: the paper agents' preset, named in the summary.
+        note: a paragraph put under the summary's title (e.g. that the batch was interrupted).
 
     Returns:
         the loaded :class:`Results`.
     """
     out = Path(out_dir)
     res = load_results(out / "results.csv")
-    (out / "summary.md").write_text(summary_markdown(res, diameter, n_random_touches, preset))
+    text = summary_markdown(res, diameter, n_random_touches, preset)
+    if note:
+        title, rest = text.split("\n", 1)
+        text = f"{title}\n\n{note}\n{rest}"
+    write_text_atomic(out / "summary.md", text)
     plot_errors_vs_touches(res, out / "plots" / "errors_vs_touches.png", n_random_touches)
     plot_adi_boxplots(res, out / "plots" / "adi_boxplots.png")
     return res

@@ -15,6 +15,7 @@ with ``spawn`` (EGL + fork hangs); :mod:`agents.batch` does the latter.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -132,7 +133,8 @@ def record_episode(
     Args:
         runner: an :class:`EpisodeRunner` whose env has ``render_mode="rgb_array"``.
         spec: the episode (criterion, run, per-run seed).
-        path: output ``.mp4`` path (parent folders are created).
+        path: output ``.mp4`` path (parent folders are created); written under a temporary name
+            and renamed, so ``path`` exists only once the video is complete.
         hold_s: seconds each post-touch still is held (the probe motion itself is real time).
 
     Returns:
@@ -149,8 +151,9 @@ def record_episode(
         raise ValueError(f"hold_s must be a duration >= 0 s, got {hold_s!r}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    part = path.with_name(f".{path.stem}.part{path.suffix}")  # renamed to path once complete
     writer = imageio.get_writer(
-        path,
+        part,
         format="FFMPEG",
         mode="I",
         fps=s.fps,
@@ -164,8 +167,10 @@ def record_episode(
     env = runner.env.unwrapped
     env.set_frame_callback(hooks.frame, fps=s.fps)
     try:
-        return runner.run(spec, hooks)
+        rows = runner.run(spec, hooks)
     finally:
         env.set_frame_callback(None)
         env.set_overlay()
         writer.close()
+    os.replace(part, path)
+    return rows

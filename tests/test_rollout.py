@@ -1,8 +1,8 @@
 """Episodes and batches: paired seeds, determinism, streamed results, argument checks."""
 
 import csv
-import importlib.util
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -148,11 +148,12 @@ def test_bad_batch_arguments_raise():
         run_seed(-1, 0)
 
 
-@pytest.mark.skipif(importlib.util.find_spec("ray") is not None, reason="ray is installed")
-def test_ray_backend_without_ray_says_how_to_install(tmp_path):
+def test_ray_backend_without_ray_says_how_to_install(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError, as if not installed
     config = BatchConfig(criteria=("kl",), runs=1, videos=0, backend="ray", settings=TINY)
     with pytest.raises(ImportError, match=r"tactilepose\[ray\]"):
-        run_batch(config, tmp_path)
+        run_batch(config, tmp_path / "out")
+    assert not (tmp_path / "out").exists()  # refused before anything was written
 
 
 def test_provenance(tmp_path):

@@ -1,0 +1,197 @@
+"""A batch's output folder: refuse, overwrite or resume an existing one; atomic writes; the CSV.
+
+What happens to a folder that is not empty is the caller's choice, ``existing``:
+
+- ``"refuse"`` (default): ValueError; nothing is touched.
+- ``"overwrite"``: the outputs of a previous batch are deleted first (:data:`OUTPUTS`: results.csv,
+  config.json, summary.md, plots/*.png, videos/*.mp4, temporary files); other files are left alone.
+- ``"resume"``: finish the episodes the folder lacks. Allowed only when its ``config.json`` has the
+  same configuration (:func:`identity`: every field except :data:`NOT_CONFIGURATION`); the complete
+  episodes of ``results.csv`` are kept as they are (an episode cut short is run again), and a video
+  counts as done when its mp4 exists (videos are written under a temporary name and renamed). An
+  empty or missing folder starts a new batch.
+
+``config.json``, ``summary.md``, the plots and the sorted ``results.csv`` are written to a
+temporary file in the same folder and renamed over the target (:func:`write_text_atomic`), so a
+crash leaves either the old file or the new one.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+from agents.rollout import CSV_COLUMNS
+
+EXISTING = ("refuse", "overwrite", "resume")
+"""What to do with an output folder that is not empty."""
+
+NOT_CONFIGURATION = (
+    "out", "workers", "backend", "ray_address", "packages", "git", "machine", "started_utc",
+    "resumed_utc", "finished", "interrupted", "episodes", "wall_s",
+)  # fmt: skip
+"""Fields of ``config.json`` that are not the configuration: where and how the batch ran (the rows
+do not depend on the backend or the worker count) and its provenance and timing."""
+
+OUTPUTS = ("results.csv", "config.json", "summary.md", "plots/*.png", "videos/*.mp4", ".*.tmp*")
+"""What a batch writes into its folder (glob patterns), deleted by ``existing="overwrite"``."""
+
+
+def check_existing(existing: str) -> None:
+    if existing not in EXISTING:
+        raise ValueError(f"existing must be one of {EXISTING}, got {existing!r}")
+
+
+def check_writable(out: Path) -> None:
+    """ValueError unless ``out`` is a folder, or can be created as one, that this user can write."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output folder {str(out)!r} is a file, expected a folder")
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"output folder {str(out)!r}: {str(parent)!r} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"output folder {str(out)!r}: {str(parent)!r} is not writable")
+
+
+def is_empty(out: Path) -> bool:
+    return not out.exists() or not any(out.iterdir())
+
+
+def refuse_non_empty(out: Path) -> None:
+    if not is_empty(out):
+        shown = sorted(p.name for p in out.iterdir())[:5]
+        raise ValueError(
+            f"output folder {str(out)!r} is not empty (holds {', '.join(shown)}): resume it "
+            "(--resume: finish the missing episodes of the same configuration), overwrite it "
+            "(--overwrite) or choose another folder"
+        )
+
+
+def remove_outputs(out: Path) -> None:
+    """Delete what a batch wrote into ``out`` (:data:`OUTPUTS`), and plots/, videos/ if empty."""
+    for pattern in OUTPUTS:
+        for path in out.glob(pattern):
+            path.unlink()
+    for sub in ("plots", "videos"):
+        if (out / sub).is_dir() and not any((out / sub).iterdir()):
+            (out / sub).rmdir()
+
+
+def batch_folders(out: Path) -> list[Path]:
+    """Subfolders of ``out`` holding a batch (a ``config.json``): :func:`run_objects`' folders."""
+    if not out.is_dir():
+        return []
+    return sorted(p for p in out.iterdir() if p.is_dir() and (p / "config.json").is_file())
+
+
+def remove_batch_folder(folder: Path) -> None:
+    remove_outputs(folder)
+    if not any(folder.iterdir()):
+        folder.rmdir()
+
+
+def identity(cfg: dict) -> dict:
+    """The configuration of a ``config.json`` dict: what the rows depend on, JSON-normalised."""
+    kept = {k: v for k, v in cfg.items() if k not in NOT_CONFIGURATION}
+    return json.loads(json.dumps(kept, default=repr))
+
+
+def read_config(out: Path) -> dict:
+    """The ``config.json`` of a folder to resume; ValueError if missing or unreadable."""
+    path = out / "config.json"
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(
+            f"cannot resume {str(out)!r}: no readable config.json ({err}), so its configuration "
+            "is unknown: overwrite it or choose another folder"
+        ) from err
+
+
+def check_same_configuration(out: Path, old: dict, new: dict) -> None:
+    a, b = identity(old), identity(new)
+    if a != b:
+        diff = sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
+        shown = "; ".join(f"{k}: {a.get(k)!r} there, {b.get(k)!r} now" for k in diff[:3])
+        raise ValueError(
+            f"cannot resume {str(out)!r}: its configuration differs in {', '.join(diff)} "
+            f"({shown[:300]}): run the same configuration, overwrite it or choose another folder"
+        )
+
+
+def complete_episodes(csv_path: Path, touches: int) -> list[dict]:
+    """Rows of the episodes of ``csv_path`` that have every touch 1..``touches``, as written."""
+    if not csv_path.is_file():
+        return []
+    with csv_path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
+            raise ValueError(
+                f"cannot resume: {str(csv_path)!r} has header {reader.fieldnames}, expected "
+                f"{list(CSV_COLUMNS)}"
+            )
+        rows = [r for r in reader if None not in r and None not in r.values()]
+    episodes: dict[tuple[str, str], list[dict]] = {}
+    for r in rows:
+        episodes.setdefault((r["criterion"], r["run"]), []).append(r)
+    want = [str(t) for t in range(1, touches + 1)]
+    return [r for ep in episodes.values() if sorted(x["touch"] for x in ep) == sorted(want)
+            for r in ep]  # fmt: skip
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to a temporary file beside ``path`` and rename it over ``path``."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_json_atomic(path: Path, data: dict) -> None:
+    write_text_atomic(path, json.dumps(data, indent=2, default=repr) + "\n")
+
+
+def write_rows_atomic(path: Path, rows: Iterable[dict]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    with tmp.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+class CsvStream:
+    """``results.csv`` written row by row: each episode's rows flushed and synced at once.
+
+    Args:
+        path: the CSV.
+        keep: rows to start with (resume), written atomically before anything is appended.
+    """
+
+    def __init__(self, path: Path, keep: Iterable[dict] = ()) -> None:
+        self.path = path
+        write_rows_atomic(path, keep)
+        self._file = path.open("a", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=CSV_COLUMNS)
+
+    def write(self, rows: Iterable[dict]) -> None:
+        self._writer.writerows(rows)
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        self._file.close()
+
+    def sort(self, criteria: tuple[str, ...]) -> int:
+        """Rewrite the file sorted by (criterion in ``criteria`` order, run, touch), atomically;
+        returns the number of rows."""
+        with self.path.open(newline="") as f:
+            rows = list(csv.DictReader(f))
+        order = {c: i for i, c in enumerate(criteria)}
+        rows.sort(key=lambda r: (order[r["criterion"]], int(r["run"]), int(r["touch"])))
+        write_rows_atomic(self.path, rows)
+        return len(rows)

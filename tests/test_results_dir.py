@@ -1,0 +1,160 @@
+"""Results are not lost: a non-empty folder is refused, overwritten or resumed; Ctrl-C and a dead
+worker keep the finished rows; a resumed batch ends with the rows of an uninterrupted one."""
+
+import csv
+import json
+import multiprocessing
+import os
+import signal
+
+import pytest
+
+from agents.backends import WorkerDied
+from agents.batch import BatchConfig, run_batch, run_objects
+from agents.rollout import CSV_COLUMNS, RolloutSettings
+
+TINY = RolloutSettings(touches=5, candidates=40)
+TIMING = ("decide_ms", "update_ms")
+CONFIG = BatchConfig(criteria=("kl", "random"), runs=2, videos=0, backend="serial", settings=TINY)
+
+
+def rows_of(folder):
+    with open(folder / "results.csv", newline="") as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames) == CSV_COLUMNS
+        return [{k: v for k, v in r.items() if k not in TIMING} for r in reader]
+
+
+def stop_after(n):
+    def progress(done, total, job):
+        if done == n:
+            raise KeyboardInterrupt
+
+    return progress
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The uninterrupted batch."""
+    out = tmp_path_factory.mktemp("reference")
+    run_batch(CONFIG, out, report=False)
+    return rows_of(out)
+
+
+def test_non_empty_folder_is_refused_untouched(tmp_path):
+    (tmp_path / "results.csv").write_text("precious\n")
+    with pytest.raises(ValueError, match="not empty.*results.csv"):
+        run_batch(CONFIG, tmp_path)
+    assert sorted(os.listdir(tmp_path)) == ["results.csv"]
+    assert (tmp_path / "results.csv").read_text() == "precious\n"
+    with pytest.raises(ValueError, match="existing must be one of"):
+        run_batch(CONFIG, tmp_path, existing="append")
+
+
+def test_overwrite_replaces_outputs_and_stale_videos(tmp_path, reference):
+    (tmp_path / "videos").mkdir()
+    (tmp_path / "videos" / "kl_run5.mp4").write_bytes(b"stale")
+    (tmp_path / "results.csv").write_text("stale\n")
+    (tmp_path / "notes.txt").write_text("mine")
+    run_batch(CONFIG, tmp_path, existing="overwrite")
+    assert rows_of(tmp_path) == reference
+    assert not (tmp_path / "videos").exists()  # the stale video and its empty folder are gone
+    assert (tmp_path / "notes.txt").read_text() == "mine"  # not a batch output: left alone
+    assert not list(tmp_path.rglob(".*.tmp*"))  # atomic writes leave no temporary file
+    assert json.loads((tmp_path / "config.json").read_text())["finished"] is True
+
+
+def test_ctrl_c_keeps_rows_writes_summary_and_resume_finishes(tmp_path, reference):
+    with pytest.raises(KeyboardInterrupt):
+        run_batch(CONFIG, tmp_path, progress=stop_after(3))
+    assert len(rows_of(tmp_path)) == 3 * TINY.touches
+    cfg = json.loads((tmp_path / "config.json").read_text())
+    assert cfg["finished"] is False and cfg["interrupted"] is True and cfg["episodes"] == 3
+    assert "Interrupted: 3 of 4 episodes finished." in (tmp_path / "summary.md").read_text()
+    assert (tmp_path / "plots" / "adi_boxplots.png").is_file()
+
+    with pytest.raises(ValueError, match="not empty"):
+        run_batch(CONFIG, tmp_path)
+    seen = []
+    result = run_batch(CONFIG, tmp_path, progress=lambda d, t, j: seen.append((d, t, j)),
+                       existing="resume")  # fmt: skip
+    assert [(d, t, j.spec.criterion, j.spec.run) for d, t, j in seen] == [(1, 1, "random", 1)]
+    assert result.episodes == 4 and result.ran == 1
+    assert rows_of(tmp_path) == reference
+    cfg2 = json.loads((tmp_path / "config.json").read_text())
+    assert cfg2["finished"] is True and "interrupted" not in cfg2
+    assert cfg2["started_utc"] == cfg["started_utc"] and len(cfg2["resumed_utc"]) == 1
+    assert "Interrupted" not in (tmp_path / "summary.md").read_text()
+    again = run_batch(CONFIG, tmp_path, existing="resume")  # nothing left: only the report
+    assert again.ran == 0 and rows_of(tmp_path) == reference
+
+
+def test_resume_reruns_an_episode_cut_short_on_another_backend(tmp_path, reference):
+    run_batch(CONFIG, tmp_path, report=False)
+    with open(tmp_path / "results.csv") as f:
+        lines = f.readlines()
+    cut = lines[: 1 + 2 * TINY.touches + 2]  # header, 2 episodes, 2 rows of the third
+    cut[-1] = cut[-1][:10]  # and a line torn mid-write
+    (tmp_path / "results.csv").write_text("".join(cut))
+    cfg = json.loads((tmp_path / "config.json").read_text())
+    (tmp_path / "config.json").write_text(json.dumps(cfg | {"finished": False}))
+    other = BatchConfig(**{**CONFIG.__dict__, "backend": "process", "workers": 1})
+    result = run_batch(other, tmp_path, report=False, existing="resume")
+    assert result.ran == 2
+    assert rows_of(tmp_path) == reference
+
+
+def test_resume_with_another_configuration_is_refused(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        run_batch(CONFIG, tmp_path, progress=stop_after(1))
+    before = (tmp_path / "results.csv").read_bytes(), (tmp_path / "config.json").read_bytes()
+    more = BatchConfig(**{**CONFIG.__dict__, "runs": 3})
+    with pytest.raises(ValueError, match=r"configuration differs in run_seeds, runs"):
+        run_batch(more, tmp_path, existing="resume")
+    noisier = BatchConfig(**{**CONFIG.__dict__, "settings": RolloutSettings(touches=5,
+                             candidates=40, noise_std=0.002)})  # fmt: skip
+    with pytest.raises(ValueError, match="env_kwargs.*settings"):
+        run_batch(noisier, tmp_path, existing="resume")
+    after = (tmp_path / "results.csv").read_bytes(), (tmp_path / "config.json").read_bytes()
+    assert after == before
+    (tmp_path / "config.json").unlink()
+    with pytest.raises(ValueError, match="no readable config.json"):
+        run_batch(CONFIG, tmp_path, existing="resume")
+
+
+def test_dead_worker_is_named_and_finished_rows_are_kept(tmp_path, reference):
+    config = BatchConfig(**{**CONFIG.__dict__, "backend": "process", "workers": 1})
+
+    def kill_worker(done, total, job):
+        if done == 1:  # kl run 0 is in; the worker already has the next one, random run 0
+            (worker,) = multiprocessing.active_children()
+            os.kill(worker.pid, signal.SIGKILL)
+
+    with pytest.raises(WorkerDied, match=r"episode random run 0 \(seed \d+\).*exit code -9"):
+        run_batch(config, tmp_path, progress=kill_worker)
+    assert rows_of(tmp_path) == [r for r in reference if (r["criterion"], r["run"]) == ("kl", "0")]
+    assert not multiprocessing.active_children()
+    run_batch(config, tmp_path, existing="resume", report=False)
+    assert rows_of(tmp_path) == reference
+
+
+def test_objects_follow_the_same_rules(tmp_path):
+    config = BatchConfig(criteria=("random",), runs=2, videos=0, backend="serial", settings=TINY)
+    with pytest.raises(ValueError, match="object="):  # every object is checked before any runs
+        run_objects(config, ["block", "nope"], tmp_path / "bad")
+    assert not (tmp_path / "bad").exists()
+    out = tmp_path / "objects"
+    with pytest.raises(KeyboardInterrupt):
+        run_objects(config, ["block", "bracket"], out, progress=stop_after(1))
+    with pytest.raises(ValueError, match="not empty"):
+        run_objects(config, ["block", "bracket"], out)
+    results = run_objects(config, ["block", "bracket"], out, existing="resume")
+    assert [r.ran for r in results] == [1, 2]
+    assert "## block" in (out / "summary.md").read_text()
+    reference = tmp_path / "reference"
+    run_objects(config, ["block", "bracket"], reference)
+    for name in ("block", "bracket"):
+        assert rows_of(out / name) == rows_of(reference / name)
+    run_objects(config, ["block"], out, existing="overwrite")
+    assert not (out / "bracket").exists()  # a folder of the previous batch, not of this one
+    assert "bracket" not in (out / "summary.md").read_text()
