@@ -5,13 +5,17 @@
         --workers 1 --videos 0 --out /tmp/tiny
 
 Writes DIR/results.csv, DIR/config.json, DIR/summary.md, DIR/plots/*.png and DIR/videos/*.mp4 (see
-agents/batch.py) and prints the summary.
+agents/batch.py) and prints the summary. A DIR that is not empty is refused unless --resume
+(finish the missing episodes of the same configuration, keeping the finished ones) or
+--overwrite (delete the previous batch's outputs first). Ctrl-C keeps the finished episodes and
+writes their summary; --resume finishes the batch later.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]  # outputs default under the repository
@@ -20,7 +24,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tqdm import tqdm  # noqa: E402
 
-from agents.batch import BatchConfig, default_workers, run_batch, run_objects  # noqa: E402
+from agents.backends import WorkerDied  # noqa: E402
+from agents.batch import (  # noqa: E402
+    BatchConfig,
+    default_workers,
+    execute_batch,
+    execute_objects,
+    prepare_batch,
+    prepare_objects,
+)
 from agents.config import PRESETS  # noqa: E402
 from agents.rollout import CRITERIA, RolloutSettings  # noqa: E402
 
@@ -29,8 +41,16 @@ class _Formatter(argparse.RawTextHelpFormatter, argparse.ArgumentDefaultsHelpFor
     """The docstring as written, and every option's default."""
 
 
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=_Formatter)
+class _Parser(argparse.ArgumentParser):
+    """Every error one line on stderr, exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        one_line = " ".join(str(message).split())
+        self.exit(2, f"{self.prog}: error: {one_line} (see --help)\n")
+
+
+def _parser() -> _Parser:
+    p = _Parser(prog="rollouts.py", description=__doc__, formatter_class=_Formatter)
     p.add_argument(
         "--criteria",
         default=",".join(CRITERIA),
@@ -39,9 +59,34 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--runs", type=int, default=6, help="paired runs per criterion")
     p.add_argument("--touches", type=int, default=30, help="touches per episode")
     p.add_argument("--candidates", type=int, default=500, help="candidate rays per decision")
-    p.add_argument("--workers", type=int, default=default_workers(), help="worker processes")
-    p.add_argument("--backend", choices=("process", "ray"), default="process")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=default_workers(),
+        help="worker processes (ray: actors, and num_cpus of a new local Ray)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("process", "ray"),
+        default="process",
+        help="where episodes run: spawned processes, or Ray (the 'ray' extra)",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the Ray cluster to connect to, e.g. auto or "
+        "HOST:6379 (None: start a local one)",
+    )
     p.add_argument("--out", type=Path, default=ROOT / "runs" / "demo", help="output folder")
+    again = p.add_mutually_exclusive_group()
+    again.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish the missing episodes of the batch in --out (same configuration)",
+    )
+    again.add_argument(
+        "--overwrite", action="store_true", help="delete the outputs of the batch in --out first"
+    )
     p.add_argument("--videos", type=int, default=1, help="videos per criterion (runs 0..K-1)")
     p.add_argument(
         "--video-criteria", default=None, help="comma-separated criteria with videos (None: all)"
@@ -56,56 +101,89 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--preset", choices=sorted(PRESETS), default="default",
                    help="the paper agents' settings (agents/config.py)")  # fmt: skip
     p.add_argument("--noise-std", type=float, default=0.005, help="contact noise std per axis (m)")
-    return p.parse_args(argv)
+    return p
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    return _parser().parse_args(argv)
+
+
+def _names(text: str | None) -> tuple[str, ...] | None:
+    return None if text is None else tuple(c.strip() for c in text.split(",") if c.strip())
+
+
+def _plan(args: argparse.Namespace):
+    """The checked plan (nothing written yet): ValueError or ImportError for bad input."""
+    objects = list(_names(args.object))
+    if not objects:
+        raise ValueError(f"--object {args.object!r}: expected one or more object names")
+    settings = RolloutSettings(
+        object=objects[0],
+        noise_std=args.noise_std,
+        preset=args.preset,
+        touches=args.touches,
+        candidates=args.candidates,
+    )
+    config = BatchConfig(
+        criteria=_names(args.criteria),
+        runs=args.runs,
+        seed=args.seed,
+        workers=args.workers,
+        backend=args.backend,
+        videos=args.videos,
+        settings=settings,
+        video_criteria=_names(args.video_criteria),
+        ray_address=args.address,
+    )
+    existing = "resume" if args.resume else "overwrite" if args.overwrite else "refuse"
+    if len(objects) == 1:
+        return prepare_batch(config, args.out, existing)
+    return prepare_objects(config, objects, args.out, existing)
 
 
 def main(argv: list[str] | None = None) -> None:
-    args = parse_args(argv)
-    objects = [o.strip() for o in args.object.split(",") if o.strip()]
+    parser = _parser()
+    args = parser.parse_args(argv)
     try:
-        if not objects:
-            raise ValueError(f"--object {args.object!r}: expected one or more object names")
-        settings = RolloutSettings(
-            object=objects[0],
-            noise_std=args.noise_std,
-            preset=args.preset,
-            touches=args.touches,
-            candidates=args.candidates,
+        plan = _plan(args)
+    except (ValueError, ImportError) as err:
+        parser.error(str(err))
+    plans = getattr(plan, "plans", [plan])
+    n = sum(len(p.jobs) for p in plans)
+    out = plan.out
+    done = 0
+    try:
+        with tqdm(total=n, unit="episode", desc="rollouts") as bar:
+
+            def progress(_done: int, _total: int, job) -> None:
+                nonlocal done
+                done += 1
+                bar.set_postfix_str(
+                    f"{job.spec.criterion} run {job.spec.run}" + (" video" * bool(job.video))
+                )
+                bar.update(1)
+
+            if len(plans) == 1 and plans[0] is plan:
+                results = [execute_batch(plan, progress=progress)]
+            else:
+                results = execute_objects(plan, progress=progress)
+    except KeyboardInterrupt:
+        print(
+            f"rollouts.py: interrupted after {done} of {n} episodes; the finished ones are kept "
+            f"in {out} (with their summary): --resume finishes the batch",
+            file=sys.stderr,
         )
-        config = BatchConfig(
-            criteria=tuple(c.strip() for c in args.criteria.split(",") if c.strip()),
-            runs=args.runs,
-            seed=args.seed,
-            workers=args.workers,
-            backend=args.backend,
-            videos=args.videos,
-            settings=settings,
-            video_criteria=None
-            if args.video_criteria is None
-            else tuple(c.strip() for c in args.video_criteria.split(",") if c.strip()),
+        raise SystemExit(130) from None
+    except WorkerDied as err:
+        print(
+            f"rollouts.py: error: {err}; the finished episodes are kept in {out}: --resume "
+            "runs the rest",
+            file=sys.stderr,
         )
-    except ValueError as err:
-        raise SystemExit(f"rollouts.py: error: {err}") from None
-
-    n_videos = len(config.video_criteria or config.criteria) * config.videos
-    n = len(objects) * (len(config.criteria) * config.runs + n_videos)
-    with tqdm(total=n, unit="episode", desc="rollouts") as bar:
-
-        def progress(done: int, total: int, job) -> None:
-            bar.set_postfix_str(
-                f"{job.spec.criterion} run {job.spec.run}" + (" video" * bool(job.video))
-            )
-            bar.update(1)
-
-        if len(objects) == 1:
-            result = run_batch(config, args.out, progress=progress)
-            out, episodes, wall = result.out_dir, result.episodes, result.wall_s
-        else:
-            results = run_objects(config, objects, args.out, progress=progress)
-            out = Path(args.out).resolve()
-            episodes = sum(r.episodes for r in results)
-            wall = sum(r.wall_s for r in results)
+        raise SystemExit(1) from None
     print((out / "summary.md").read_text())
+    episodes = sum(r.episodes for r in results)
+    wall = sum(r.wall_s for r in results)
     print(f"{episodes} episodes in {wall:.1f} s -> {out}")
 
 

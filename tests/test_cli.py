@@ -2,8 +2,10 @@
 
 import csv
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -114,3 +116,93 @@ def test_rollouts_help_lists_defaults_and_names():
     )  # fmt: skip
     assert proc.returncode == 0
     assert "mi_random" in proc.stdout and "(default: 500)" in proc.stdout
+    for default in (
+        "(default: process)",
+        "(default: None)",
+        "(default: False)",
+        "(default: bunny)",
+    ):
+        assert default in proc.stdout, default
+
+
+SCRIPT = str(ROOT / "scripts" / "rollouts.py")
+TINY_ARGS = ["--criteria", "kl,random", "--runs", "2", "--touches", "4", "--candidates", "40"]
+TINY_ARGS += ["--workers", "1", "--videos", "0"]
+
+
+def run_cli(args, cwd, hide_ray=False, timeout=300):
+    """scripts/rollouts.py ``args``; ``hide_ray``: as if Ray were not installed."""
+    code = "import runpy, sys; sys.argv = sys.argv[1:]; "
+    code += "sys.modules['ray'] = None; " * hide_ray
+    code += "runpy.run_path(sys.argv[0], run_name='__main__')"
+    cmd = [sys.executable, "-c", code, SCRIPT, *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+def assert_usage_error(proc, *words):
+    assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rollouts.py: error:"), proc.stderr[-2000:]
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+
+
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["--object", "nope"], ["object='nope'", "bundled"]),
+        (["--criteria", "kl,entropy"], ["'entropy'"]),
+        (["--runs", "many"], ["--runs", "'many'"]),
+        (["--runs", "0"], ["runs must be an integer >= 1"]),
+        (["--resume", "--overwrite"], ["--overwrite", "--resume"]),
+        (["--address", "auto"], ["needs backend 'ray'"]),
+    ],
+)
+def test_user_errors_are_one_line_and_write_nothing(tmp_path, extra, words):
+    out = tmp_path / "out"
+    assert_usage_error(run_cli([*TINY_ARGS, *extra, "--out", str(out)], tmp_path), *words)
+    assert not out.exists()
+
+
+def test_unwritable_out_and_missing_ray_are_one_line_errors(tmp_path):
+    (tmp_path / "file").write_text("")
+    proc = run_cli([*TINY_ARGS, "--out", str(tmp_path / "file" / "out")], tmp_path)
+    assert_usage_error(proc, "is a file, not a folder")
+    out = tmp_path / "out"
+    proc = run_cli([*TINY_ARGS, "--backend", "ray", "--out", str(out)], tmp_path, hide_ray=True)
+    assert_usage_error(proc, "tactilepose[ray]")
+    assert not out.exists()
+
+
+def test_ctrl_c_then_refused_then_resume(tmp_path):
+    """Ctrl-C: one line, finished rows and their summary kept; rerun refused; --resume finishes;
+    --resume with another configuration refused, nothing changed."""
+    out = tmp_path / "out"
+    cmd = [sys.executable, SCRIPT, *TINY_ARGS, "--runs", "12", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        csv_path = out / "results.csv"
+        if csv_path.is_file() and len(csv_path.read_text().splitlines()) > 1 + 4:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert err.strip().splitlines()[-1].startswith("rollouts.py: interrupted after ")
+    assert "Traceback" not in err
+    assert "Interrupted: " in (out / "summary.md").read_text()
+    kept = (out / "results.csv").read_text()
+
+    assert_usage_error(run_cli([*TINY_ARGS, "--runs", "12", "--out", str(out)], tmp_path),
+                       "not empty", "--resume")  # fmt: skip
+    proc = run_cli([*TINY_ARGS, "--runs", "12", "--seed", "1", "--resume", "--out", str(out)],
+                   tmp_path)  # fmt: skip
+    assert_usage_error(proc, "configuration differs in run_seeds, seed")
+    assert (out / "results.csv").read_text() == kept
+
+    proc = run_cli([*TINY_ARGS, "--runs", "12", "--resume", "--out", str(out)], tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    with open(out / "results.csv", newline="") as f:
+        assert len(list(csv.DictReader(f))) == 2 * 12 * 4
+    assert json.loads((out / "config.json").read_text())["finished"] is True
