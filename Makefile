@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python scripts/rollouts.py --out runs/demo --video-criteria mi,mi_random,kl,random
+	$(BIN)/python scripts/rollouts.py --out runs/demo --overwrite --video-criteria mi,mi_random,kl,random
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
