@@ -10,11 +10,11 @@ export MUJOCO_GL ?= egl
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e ".[dev]"
+	$(BIN)/pip install -q -e ".[dev,ray]"
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python scripts/rollouts.py --out runs/demo --video-criteria mi,mi_random,kl,random
+	$(BIN)/python scripts/rollouts.py --out runs/demo --overwrite --video-criteria mi,mi_random,kl,random
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
