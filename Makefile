@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint format bench assets readme clean
+.PHONY: demo test objects lint format bench assets readme clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -15,6 +15,10 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/python scripts/rollouts.py --out runs/demo --overwrite --video-criteria mi,mi_random,kl,random
+
+objects: $(STAMP)
+	$(BIN)/python scripts/rollouts.py --object bunny,bottle,block,bracket --runs 30 --touches 20 \
+		--videos 0 --seed 0 --out docs/objects30 --overwrite
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
