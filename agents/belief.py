@@ -44,19 +44,26 @@ class SensorModel:
     Attributes:
         noise_std: contact point noise, std per axis (m).
         tip_radius: radius of the probe's spherical tip (m).
-        model_std: extra std per axis for the model's own error (hull fit, MuJoCo contact, m).
+        model_std: extra std per axis for the model's own error (hull fit, MuJoCo contact, tip
+            model, the hypotheses' discreteness; m).
         outlier: share ε of contacts that the model cannot explain (robust floor of the
             likelihood: a uniform density of the surface distance over 0.5 m).
         miss_eps: likelihood of a miss for a hypothesis whose surface the ray crosses.
         normal_kappa: concentration κ of the vMF factor on the measured normal (0: unused).
+
+    Defaults calibrated on the tuning seeds (base seed 100, 30 runs x 15 touches, `mi`): with
+    model_std 2 mm and κ = 10 the belief was overconfident (median rotation NEES at touch 15:
+    9.0 bunny, 16.2 block; 3 is consistent); 4 mm and κ = 5 give 3.8 and 5.3 at the same accuracy
+    (median ADI@15 4.1 / 4.6 mm vs 3.9 / 4.8 mm, touches to stay below 1 cm 3.6 / 2.9 vs 3.7 /
+    2.8).
     """
 
     noise_std: float = 0.005
     tip_radius: float = 0.004
-    model_std: float = 0.002
+    model_std: float = 0.004
     outlier: float = 0.01
     miss_eps: float = 0.02
-    normal_kappa: float = 10.0
+    normal_kappa: float = 5.0
 
     def __post_init__(self) -> None:
         for name in ("noise_std", "tip_radius", "model_std", "normal_kappa"):

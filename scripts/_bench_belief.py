@@ -1,8 +1,9 @@
 """Benchmark of the belief agents: how `mi`'s cost grows, and how calibrated each agent's belief is.
 
 ``mi_scaling(...)`` plays a real 15-touch episode with ``mi`` on the bunny, then times ``act()``
-for several candidate counts C and planning-hypothesis counts n_plan, and the belief update for
-several hypothesis counts K (one ``observe`` of a fresh contact, resampling and MH moves included).
+for several candidate counts C and planning-hypothesis counts n_plan; and the belief update
+(``observe``: reweighing, resampling and MH moves, TIQF refinement) over a 30-touch episode for
+several hypothesis counts K (median and p90 over its touches).
 ``calibration(...)`` runs a paired batch (30 runs x 20 touches by default) and reports, per agent,
 the median and mean rotation NEES (``rot_nees`` of results.csv) at touches 10, 15 and 20: 3 is
 consistent, more is overconfident.
@@ -10,7 +11,6 @@ consistent, more is overconfident.
 
 from __future__ import annotations
 
-import copy
 import csv
 import os
 import tempfile
@@ -28,12 +28,15 @@ from agents.rollout import RolloutSettings  # noqa: E402
 
 
 def _played_agent(env, touches: int, seed: int, **kwargs):
+    """``mi`` after ``touches`` touches of an episode; ``agent.update_times`` (ms) per touch."""
     agent = make_agent("mi", env.unwrapped.object_mesh, np.random.default_rng(seed), **kwargs)
     obs, _ = env.reset(seed=seed)
     agent.reset(obs)
+    agent.update_times = []
     for _ in range(touches):
         obs, *_ = env.step(agent.act())
         agent.observe(obs)
+        agent.update_times.append(agent.last_update_ms)
     return agent, obs
 
 
@@ -51,15 +54,13 @@ def mi_scaling(touches: int = 15, repeats: int = 15, seed: int = 0) -> dict:
                 times.append(agent.last_decide_ms)
             decide[f"n_plan={n_plan},C={c}"] = float(np.median(times))
     update = {}
-    for k in (200, 500, 1000):
-        played, obs = _played_agent(env, touches, seed, n_hypotheses=k)
-        times = []
-        for _ in range(max(3, repeats // 3)):
-            trial = copy.deepcopy(played)
-            trial.act()
-            trial.observe(obs)  # the last touch's observation again: a fresh contact to weigh
-            times.append(trial.last_update_ms)
-        update[f"K={k}"] = float(np.median(times))
+    for k in (200, 500, 1000):  # belief update over a whole episode (resample-move included)
+        played, _ = _played_agent(env, 2 * touches, seed + 1, n_hypotheses=k)
+        times = played.update_times
+        update[f"K={k}"] = {
+            "median_ms": float(np.median(times)),
+            "p90_ms": float(np.percentile(times, 90)),
+        }
     env.close()
     return {"after_touches": touches, "decide_median_ms": decide, "update_median_ms": update}
 
