@@ -1,4 +1,6 @@
-"""Touch agents for TactilePose: candidate rays, one-step lookahead, TIQF agents, ICP baseline.
+"""Touch agents for TactilePose: candidate rays, one-step lookahead, TIQF agents, the pose-belief
+agents (``mi``, ``mi_random``), presets, ICP baseline; and the experiment harness (rollouts,
+batches, report) in the modules that import ``envs`` lazily.
 
 >>> agent = make_agent("kl", env.unwrapped.object_mesh, np.random.default_rng(0))  # doctest: +SKIP
 """
@@ -29,10 +31,12 @@ def make_agent(
     """Build the agent called ``name`` (one of :data:`AGENT_NAMES`).
 
     Args:
-        name: an information-gain criterion, or ``"random"``.
+        name: an information-gain criterion, ``"random"``, ``"mi"`` or ``"mi_random"``.
         object_mesh: reference surface in the object frame (m).
         rng: the agent's generator.
-        **kwargs: passed to the agent (see :class:`agents.agent.TouchAgent`).
+        **kwargs: passed to the agent (:class:`agents.agent.TouchAgent` for the paper agents,
+            :class:`agents.belief_agent.BeliefAgent` for the belief agents; the harness builds
+            them from the env's settings, :meth:`agents.rollout.RolloutSettings.agent_kwargs`).
     """
     if name == "random":
         return RandomAgent(object_mesh, rng=rng, **kwargs)
