@@ -56,6 +56,15 @@ class BeliefAgent:
         min_tiqf_points: contacts before TIQF refines the belief's best pose.
         n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
+        estimator, plan_sigma, plan_jitter, hit_offset, aim: the estimate (``"mean"`` of the best
+            mode or ``"best"`` hypothesis), the planning noise factor, the kernel jitter of the
+            planning hypotheses (0: none), the candidate pool's sideways check (m), and where the
+            candidates aim (``"belief"`` or ``"estimate"``); the defaults are the measured best
+            (README, Current limits).
+
+    Attributes:
+        tiqf_wins: how often TIQF's refinement beat the belief's pose (diagnostic; ~16 % of the
+            refinements on 10 bunny episodes x 20 touches).
     """
 
     def __init__(
