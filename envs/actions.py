@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 WORKSPACE_HALF = 0.5  # m: the workspace is the cube [-0.5, 0.5]^3
+# Largest absolute direction components whose squared norm neither overflows (3 x 1e300 < 1.8e308)
+# nor underflows into denormals (1e-300 > 2.2e-308).
+_SAFE_LOW, _SAFE_HIGH = 1e-150, 1e150
 
 
 def validate_action(action) -> tuple[np.ndarray, np.ndarray]:
@@ -24,11 +27,25 @@ def validate_action(action) -> tuple[np.ndarray, np.ndarray]:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action {a.tolist()}: expected finite values")
     origin, direction = a[:3], a[3:]
-    norm = float(np.linalg.norm(direction))
-    if norm == 0.0:
-        raise ValueError(f"ray direction {direction.tolist()}: expected a nonzero vector")
     if np.any(np.abs(origin) > WORKSPACE_HALF):
         raise ValueError(
             f"ray origin {origin.tolist()} m: expected inside the workspace [-0.5, 0.5]^3 m"
         )
-    return origin, direction / norm
+    return origin, unit_direction(direction)
+
+
+def unit_direction(direction: np.ndarray) -> np.ndarray:
+    """The unit vector of a finite nonzero (3,) float64 ``direction`` of any magnitude, else
+    ValueError.
+
+    Scale-safe: where the squared norm could overflow (components >= ~1e154) or lose precision
+    to underflow (components below ~1e-150, denormals included), the direction is first divided
+    by its largest absolute component. Otherwise it is ``direction / ‖direction‖`` as before, bit
+    for bit.
+    """
+    peak = float(np.max(np.abs(direction)))
+    if peak == 0.0:
+        raise ValueError(f"ray direction {direction.tolist()}: expected a nonzero vector")
+    if not _SAFE_LOW <= peak <= _SAFE_HIGH:
+        direction = direction / peak  # largest component +-1: the norm lies in [1, sqrt(3)]
+    return direction / float(np.linalg.norm(direction))

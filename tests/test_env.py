@@ -315,3 +315,22 @@ def test_action_dtypes(env):
     for bad in bad_actions:
         with pytest.raises(ValueError, match="expected 6"):
             env.step(bad)
+
+
+@pytest.mark.parametrize("scale", [5e-324, 1e-310, 1e-200, 1e-150, 1.0, 1e150, 1e155, 1e300, 1e308])
+def test_directions_of_any_magnitude_normalize_to_the_right_unit_vector(scale):
+    """No overflow of the norm to inf (direction 0) and no denormal called zero."""
+    from envs.actions import validate_action
+
+    for unit in ([1.0, 0.0, 0.0], [0.6, -0.8, 0.0], [1.0, 1.0, -1.0]):
+        unit = np.array(unit) / np.linalg.norm(unit)
+        direction = unit / np.abs(unit).max() * scale  # largest component = scale
+        if not np.all((direction == 0) == (unit == 0)):
+            continue  # a component underflowed: that is another direction
+        _, got = validate_action([0.1, 0.2, 0.3, *direction])
+        atol = max(1e-15, 4 * 5e-324 / scale)  # denormal inputs are themselves quantized
+        np.testing.assert_allclose(got, unit, rtol=0, atol=atol)
+        assert np.linalg.norm(got) == pytest.approx(1.0, abs=1e-15)
+    for unit in ([1.0, 0.0, 0.0], [0.0, -1.0, 0.0]):  # exact even for the smallest denormal
+        _, got = validate_action([0.0, 0.0, 0.0, *(np.array(unit) * scale)])
+        np.testing.assert_array_equal(got, unit)
