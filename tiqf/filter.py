@@ -74,6 +74,7 @@ from tiqf.measurement import (
     tangent_basis,
     tangent_noise,
 )
+from tiqf.validation import check_finite_result, check_plausible, check_points, point_range
 
 _E0 = np.array([[1.0], [0.0], [0.0], [0.0]])  # identity quaternion (column)
 # Rows 1-3 of the body-frame H (eq. 7): [s_ji - o_ji | [s_ji + o_ji]×] = [s_ji, o_ji] @ _JAC
@@ -182,6 +183,7 @@ class TIQF:
             if not ok:
                 raise ValueError(f"{name} must be {want}, got {value!r}")
         self.model_points = model
+        self.point_range = point_range(model)  # plausible distance from the estimate (m)
         self._tree = cKDTree(model)
         probe = model[:: max(1, len(model) // 2000)]  # median sample spacing h from <= 2000 points
         spacing = float(np.median(self._tree.query(probe, k=2)[0][:, 1]))
@@ -246,20 +248,20 @@ class TIQF:
 
         One point carries no rotation information: the rotation stays, only t moves. Two points, or
         collinear ones, leave the rotation about their line where it was; coincident points give no
-        rotation information. None of these raise.
+        rotation information. None of these raise. ValueError for points that are not real, finite
+        (k, 3) or lie farther than :attr:`point_range` from the estimate's origin
+        (:mod:`tiqf.validation`), or for a non-finite result; the update is transactional: after
+        any error the filter is exactly as before (pose, belief, points).
         """
-        self._points = np.concatenate([self._points, _check_points(points, "points")])
-        S = self._points
-        s_bar = S.mean(axis=0)
-        a = S - s_bar  # centroid-referenced world pairs (fixed over iterations)
-        best, self.iterations = self._icp(S, s_bar, a, self._belief)
-        if len(self._restarts) and len(S) >= self.restart_min_points:
-            score = self._score(best)[0]
-            if score > (self.restart_trigger * self.expected_residual) ** 2 or score > best.cost[0]:
-                alt, more = self._icp(S, s_bar, a, self._restart_states(s_bar, best))
-                self.iterations += more
-                best = alt if self._score(alt)[0] < score else best
-        self._belief = best
+        new = check_points(points, "points")
+        check_plausible(new, self._belief.t[0], self.point_range, "points")
+        S = np.concatenate([self._points, new])
+        try:
+            best, iterations = self._register(S)
+        except np.linalg.LinAlgError as err:
+            raise ValueError(f"update of {len(new)} points failed: {err}; unchanged") from err
+        check_finite_result("update", x=best.x, t=best.t, cov=best.cov_t, info=best.info_t)
+        self._points, self._belief, self.iterations = S, best, iterations  # commit
         return self.pose
 
     def lookahead(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -276,9 +278,12 @@ class TIQF:
 
         Returns:
             means (C, 4) (all equal to :attr:`mean`), covs (C, 4, 4).
+            ValueError as :meth:`update` for bad points, or for a non-finite covariance.
         """
-        P = _check_points(points, "points")
-        C, N, b = len(P), len(self._points), self._belief
+        b = self._belief
+        P = check_points(points, "points")
+        check_plausible(P, b.t[0], self.point_range, "points")
+        C, N = len(P), len(self._points)
         means = np.repeat(b.x, C, axis=0)
         if N == 0:  # a single point forms no pair: the belief is unchanged
             return means, np.repeat(self.cov[None], C, axis=0)
@@ -286,9 +291,24 @@ class TIQF:
         Hx = skew(2.0 * np.sqrt(N / (N + 1.0)) * (o - b.o_bar))  # tangent block of H, (C, 3, 3)
         W = inv3(tangent_noise(self.pair_var, b.cov_t, b.radial))  # (Bᵀ Σh B)⁻¹ (eq. 12)
         info = b.info_t + np.swapaxes(Hx, 1, 2) @ W @ Hx  # Σ'⁻¹ = Σ̄⁻¹ + Hᵀ Σh⁻¹ H
-        return means, embed_covariance(means, sym3_inv(info), np.repeat(b.radial, C))
+        covs = embed_covariance(means, sym3_inv(info), np.repeat(b.radial, C))
+        check_finite_result("lookahead", covs=covs)
+        return means, covs
 
     # ------------------------------------------------------------------ registration
+    def _register(self, S: np.ndarray) -> tuple[_State, int]:
+        """ICP of all points S (N, 3) from the belief, with restarts; (best state, iterations)."""
+        s_bar = S.mean(axis=0)
+        a = S - s_bar  # centroid-referenced world pairs (fixed over iterations)
+        best, iterations = self._icp(S, s_bar, a, self._belief)
+        if len(self._restarts) and len(S) >= self.restart_min_points:
+            score = self._score(best)[0]
+            if score > (self.restart_trigger * self.expected_residual) ** 2 or score > best.cost[0]:
+                alt, more = self._icp(S, s_bar, a, self._restart_states(s_bar, best))
+                iterations += more
+                best = alt if self._score(alt)[0] < score else best
+        return best, iterations
+
     def _restart_states(self, s_bar: np.ndarray, best: _State) -> _State:
         """The estimate and the prior, each with its restart rotations about the data centroid."""
         xs, ts = [], []
@@ -377,15 +397,3 @@ class TIQF:
         info_t = np.swapaxes(B, 1, 2) @ info @ B  # information on the tangent space
         info_t = 0.5 * (info_t + np.swapaxes(info_t, 1, 2))
         return fast_multiply(x, y), info_t, inv3(info_t)  # x̄ ⊗ y; tangent block of Σ̄
-
-
-def _check_points(points, name: str) -> np.ndarray:
-    """``points`` as finite float64 (k >= 1, 3); a single (3,) point becomes (1, 3)."""
-    arr = np.asarray(points, dtype=np.float64)
-    if arr.shape == (3,):
-        arr = arr[None]
-    if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
-        raise ValueError(f"{name} must have shape (k >= 1, 3) or (3,), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr!r}")
-    return arr
