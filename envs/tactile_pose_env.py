@@ -13,6 +13,7 @@ from gymnasium import spaces, utils
 from scipy.spatial.transform import Rotation
 
 from envs.actions import WORKSPACE_HALF, validate_action
+from envs.env_args import check_geometry, check_scalars
 from envs.objects import resolve_object
 from envs.probe import Probe, ProbeSettings
 from envs.render import SceneRenderer
@@ -120,21 +121,26 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     `terminated` is always False; the TimeLimit wrapper truncates after 30 touches (registration).
 
     ## Arguments
-    | Argument | Default | Meaning |
-    |----------|---------|---------|
-    | `object` | `"bunny"` | bundled name, or path to a mesh file / asset dir (`envs.objects`) |
-    | `noise_std` | 0.005 | std. dev. of the noise on `point`, per axis (m) |
-    | `prior_translation_range` | 0.05 | prior offset, uniform +- per axis (m) |
-    | `prior_rotation_range_deg` | 30.0 | prior offset, uniform +- per Euler axis (deg) |
-    | `render_mode` | None | None or `"rgb_array"` |
-    | `width`, `height` | 640, 480 | frame size (pixels) |
-    | `camera` | `"overview"` | default camera: `overview`, `front`, `side`, `top` |
-    | `probe_speed` | 0.25 | finger speed near the object, i.e. contact speed (m/s) |
-    | `approach_speed` | 1.0 | finger speed in free space and for the retract (m/s) |
-    | `force_threshold` | 1.0 | summed normal force that ends the approach (N) |
-    | `travel_limit` | 1.0 | longest travel along the ray (m) |
-    | `tip_radius` | 0.004 | radius of the spherical fingertip (m) |
-    | `standoff` | 0.02 | margin of the search region beyond the ball known to hold the object (m) |
+    | Argument | Default | Bounds | Meaning |
+    |----------|---------|--------|---------|
+    | `object` | `"bunny"` | | bundled name, or path to a mesh file / asset dir (`envs.objects`) |
+    | `noise_std` | 0.005 | [0, 0.1] | std. dev. of the noise on `point`, per axis (m) |
+    | `prior_translation_range` | 0.05 | >= 0, see below | prior offset, +- per axis (m) |
+    | `prior_rotation_range_deg` | 30.0 | [0, 180] | prior offset, +- per Euler axis (deg) |
+    | `render_mode` | None | | None or `"rgb_array"` |
+    | `width`, `height` | 640, 480 | 1..8192 | frame size (pixels) |
+    | `camera` | `"overview"` | | default camera: `overview`, `front`, `side`, `top` |
+    | `probe_speed` | 0.25 | > 0 | finger speed near the object, the contact speed (m/s) |
+    | `approach_speed` | 1.0 | > 0 | finger speed in free space and for the retract (m/s) |
+    | `force_threshold` | 1.0 | > 0 | summed normal force that ends the approach (N) |
+    | `travel_limit` | 1.0 | (0, sqrt(3)] | longest travel along the ray (m; workspace diagonal) |
+    | `tip_radius` | 0.004 | (0, min(r_obj/2, 0.05)] | radius of the spherical fingertip (m) |
+    | `standoff` | 0.02 | >= 0 | search region's margin beyond the ball holding the object (m) |
+
+    All finite; a value out of bounds raises `ValueError` naming the keyword, before MuJoCo sees it
+    (`envs.env_args`). The search region must fit in the workspace cube:
+    `prior_translation_range` (1 + sqrt(3)) + r_obj + `tip_radius` + `standoff` <= 0.5 m
+    (`prior_translation_range` <= 0.128 m for the bunny with the defaults).
 
     Physics: timestep 5 ms, implicitfast integrator, no gravity; see `envs.probe` for the guarded
     move, how the contact point is corrected onto the surface and how steps are batched (using the
@@ -161,7 +167,11 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
       cannot compare). The action space is float32 (it was float64; SB3 warns about float64),
       float64 actions stay accepted, bit for bit as before. No GL library is loaded before the
       first `render()`. Deepcopy and pickle continue the episode (they used to rebuild a fresh
-      env from the constructor arguments).
+      env from the constructor arguments). Directions of any finite nonzero magnitude (1e-320
+      to 1e308) normalize correctly (|d| >= ~1e155 used to overflow to [0, 0, 0]). Constructor
+      arguments are bounded by the geometry and the workspace (Arguments; `noise_std` <= 0.1 m,
+      `tip_radius` <= min(r_obj / 2, 0.05 m), the search region inside the workspace, ...), each
+      error naming the keyword; the defaults and ordinary touches are unchanged.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -188,18 +198,12 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             render_mode, width, height, camera, probe_speed, approach_speed, force_threshold,
             travel_limit, tip_radius, standoff,
         )  # fmt: skip
-        for name, value, strict in (
-            ("noise_std", noise_std, False),
-            ("prior_translation_range", prior_translation_range, False),
-            ("prior_rotation_range_deg", prior_rotation_range_deg, False),
-            ("tip_radius", tip_radius, True),
-            ("travel_limit", travel_limit, True),
-        ):
-            ok = _is_real(value) and math.isfinite(value) and (value > 0 if strict else value >= 0)
-            if not ok:
-                raise ValueError(
-                    f"{name}={value!r}: expected a finite number {'>' if strict else '>='} 0"
-                )
+        check_scalars(
+            noise_std=noise_std, prior_translation_range=prior_translation_range,
+            prior_rotation_range_deg=prior_rotation_range_deg, tip_radius=tip_radius,
+            travel_limit=travel_limit, probe_speed=probe_speed, approach_speed=approach_speed,
+            force_threshold=force_threshold, standoff=standoff,
+        )  # fmt: skip
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
         for name, value in (("width", width), ("height", height)):
@@ -230,6 +234,10 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
         # Bounding radius r_obj of the object about its frame origin, its volume centroid (m).
         self._object_radius = float(np.linalg.norm(self.object_mesh.vertices, axis=1).max())
+        check_geometry(
+            max(self._object_radius, self.probe.hull_radius), float(tip_radius), float(standoff),
+            self.prior_translation_range,
+        )  # fmt: skip
         self._renderer = SceneRenderer(self.model, int(width), int(height), camera)
         self._frame_callback: Callable[[np.ndarray], None] | None = None
         self._frame_dt = 1.0 / 30.0

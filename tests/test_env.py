@@ -256,9 +256,22 @@ def test_kwargs_are_validated():
         {"probe_speed": -1.0},
         {"camera": "nope"},
         {"object": "no_such_object"},
+        {"tip_radius": 0.2},  # used to fail inside MuJoCo (the shaft)
+        {"tip_radius": 0.03, "object": "bracket"},  # over half the bracket's radius
+        {"prior_translation_range": 0.13},  # the search region would leave the workspace
+        {"prior_rotation_range_deg": 181.0},
+        {"noise_std": 1e6},
+        {"travel_limit": 1.8},  # beyond the workspace diagonal
+        {"approach_speed": np.inf},
+        {"force_threshold": True},
+        {"standoff": np.nan},
     ):
         with pytest.raises(ValueError, match=str(next(iter(kwargs.values())))):
             TactilePoseEnv(**kwargs)
+    with pytest.raises(ValueError, match="standoff=0.4.*does not fit in the workspace"):
+        TactilePoseEnv(standoff=0.4)
+    for kwargs in ({"prior_translation_range": 0.128}, {"tip_radius": 0.02, "object": "bracket"}):
+        TactilePoseEnv(**kwargs).close()  # the largest values allowed
 
 
 def test_pickle_rebuilds_the_env(env):
