@@ -10,6 +10,8 @@ Sections (each a module beside this script; targets from the issues):
   table   the paper table, 5 criteria x 6 runs x 30 touches, 2 workers, no video (<= 60 s)
   belief  mi's decision time over candidates x planning hypotheses (<= 20 ms at 500), its
           update over K, and every agent's rotation NEES at touches 10/15/20 (3 = consistent)
+  soak    10^4 touches in one episode: resident memory growth after a warm-up (flat), MuJoCo
+          warnings (0), largest contact distance to the true surface, bit-identical seeded replay
 These are wall-clock numbers on a shared machine: the JSON records the machine and its load.
 """
 
@@ -31,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-SECTIONS = ("env", "tiqf", "agents", "table", "belief")
+SECTIONS = ("env", "tiqf", "agents", "table", "belief", "soak")
 
 
 def _section(name: str) -> dict:
@@ -47,6 +49,10 @@ def _section(name: str) -> dict:
         import _bench_agents
 
         return _bench_agents.decision()
+    if name == "soak":
+        import _bench_soak
+
+        return _bench_soak.run()
     if name == "belief":
         import _bench_belief
 
