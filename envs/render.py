@@ -17,9 +17,11 @@ from envs.scene import CAMERAS, ESTIMATE_RGBA, GHOSTS, INITIAL_RGBA
 
 RAY_RGBA = np.array([0.10, 0.30, 0.95, 1.0], dtype=np.float32)
 POINT_RGBA = np.array([0.0, 0.0, 0.0, 1.0], dtype=np.float32)
-RAY_WIDTH = 0.0015  # m, radius of the capsule drawn for a ray
+# Overlay sizes are fractions of the frame height at the object's distance (cameras zoom to fit
+# the object, so fixed sizes in metres would swamp a small one): ~1.5 and ~5 px at 480 rows.
+RAY_WIDTH = 0.0033  # radius of the capsule drawn for a ray
+POINT_RADIUS = 0.011  # radius of a contact point's sphere
 RAY_LENGTH = 0.3  # m, drawn length of a ray that misses the probe's search region
-POINT_RADIUS = 0.005  # m
 
 
 def _as_transform(name: str, value) -> np.ndarray | None:
@@ -119,10 +121,17 @@ class SceneRenderer:
         mujoco.mj_kinematics(self.model, data)
         mujoco.mj_camlight(self.model, data)
         self._renderer.update_scene(data, camera=camera)
-        self._add_overlay_geoms(self._renderer.scene)
+        self._add_overlay_geoms(self._renderer.scene, self._frame_height_at_origin(data, camera))
         return self._renderer.render()
 
-    def _add_overlay_geoms(self, scene: mujoco.MjvScene) -> None:
+    def _frame_height_at_origin(self, data: mujoco.MjData, camera: str) -> float:
+        """Height (m) that the frame of ``camera`` spans at the depth of the world origin."""
+        cam = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        forward = -data.cam_xmat[cam].reshape(3, 3)[:, 2]  # a camera looks along its local -z
+        depth = max(float(-data.cam_xpos[cam] @ forward), 1e-3)
+        return 2.0 * depth * np.tan(np.radians(self.model.cam_fovy[cam]) / 2.0)
+
+    def _add_overlay_geoms(self, scene: mujoco.MjvScene, frame_height: float) -> None:
         eye, size = np.eye(3).ravel(), np.zeros(3)
         needed = len(self._rays) + len(self._points)
         if scene.ngeom + needed > scene.maxgeom:
@@ -139,10 +148,14 @@ class SceneRenderer:
             geom = scene.geoms[scene.ngeom]
             mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, size, origin, eye, RAY_RGBA)
             mujoco.mjv_connector(
-                geom, mujoco.mjtGeom.mjGEOM_CAPSULE, RAY_WIDTH, origin, origin + length * direction
+                geom,
+                mujoco.mjtGeom.mjGEOM_CAPSULE,
+                RAY_WIDTH * frame_height,
+                origin,
+                origin + length * direction,
             )
             scene.ngeom += 1
-        point_size = np.array([POINT_RADIUS, 0.0, 0.0])
+        point_size = np.array([POINT_RADIUS * frame_height, 0.0, 0.0])
         for p in self._points:
             geom = scene.geoms[scene.ngeom]
             mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, point_size, p, eye, POINT_RGBA)

@@ -14,9 +14,11 @@ The scene holds, all named:
   the spherical tip ``probe_tip``; the capsule shaft ``probe_shaft`` trails along the ray inside the
   tip's swept volume, so it is visual only (it cannot touch first on an approach).
 - ``ghost_estimate`` / ``ghost_initial``: mocap bodies with visual-only copies of the object mesh
-  for the overlays (green / blue, translucent; alpha 0 while hidden).
+  for the overlays (green / blue, translucent; alpha 0 while hidden), each inflated a little
+  along its normals so that a ghost at the true pose does not z-fight with it (:func:`_add_ghosts`).
 - lights ``key_light``, ``fill_light`` and cameras ``overview`` (default), ``front``, ``side``,
-  ``top``, all aimed at the world origin (the object's nominal position).
+  ``top`` (tilted 15 deg off vertical), all aimed at the object's nominal position and zoomed to
+  the object's size, whatever it is (:func:`camera_poses`).
 - sensors ``probe_travel`` (m), ``probe_velocity`` (m/s), ``probe_drive_force`` (N).
 
 Gravity is off: the object is fixed and the probe is driven, so weight plays no role.
@@ -28,14 +30,27 @@ import dataclasses
 
 import mujoco
 import numpy as np
+import trimesh
 from dm_control import mjcf
 
 OBJECT_RGBA = (0.85, 0.32, 0.28, 1.0)  # ground truth: red-ish (paper Fig. 1)
-ESTIMATE_RGBA = (0.15, 0.75, 0.25, 0.45)  # estimate ghost: green, translucent
-INITIAL_RGBA = (0.20, 0.35, 0.95, 0.45)  # initial (prior) ghost: blue, translucent
+ESTIMATE_RGBA = (0.15, 0.75, 0.25, 0.35)  # estimate ghost: green, translucent
+INITIAL_RGBA = (0.20, 0.35, 0.95, 0.3)  # initial (prior) ghost: blue, translucent
 TIP_RGBA = (0.95, 0.65, 0.10, 1.0)
 SHAFT_RGBA = (0.55, 0.55, 0.60, 1.0)
 CAMERAS = ("overview", "front", "side", "top")
+#: Offset (m) of each camera from the centre of the object's bounding cylinder.
+CAMERA_OFFSETS = {
+    "overview": (0.36, -0.36, 0.24),
+    "front": (0.0, -0.55, 0.06),
+    "side": (0.55, 0.0, 0.06),
+    "top": (0.0, -0.15, 0.58),  # tilted: not straight down the parked probe
+}
+FRAME_FILL = 0.6  # mean fraction of the frame width the object spans (over its yaw)
+FRAME_LIMIT = 0.9  # the object stays within this fraction of the frame about its centre
+_FRAMING_YAWS = 24
+#: Outward offset of each ghost's surface, as a fraction of the object's bounding-box diagonal.
+GHOST_OFFSETS = {"estimate": 0.004, "initial": 0.008}
 GHOSTS = ("estimate", "initial")
 
 _SHAFT_LENGTH = 0.2  # m, visual shaft behind the tip
@@ -84,6 +99,83 @@ def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, np.column_stack([right, up, back]).ravel())
     return quat
+
+
+def camera_poses(vertices: np.ndarray, aspect: float) -> dict[str, tuple[np.ndarray, ...]]:
+    """Position (3,), orientation quaternion (4,) and vertical field of view (deg, a float) of
+    each camera in :data:`CAMERAS`, in the world frame.
+
+    Each camera sits at its offset :data:`CAMERA_OFFSETS` from the centre of the object's bounding
+    cylinder (axis world z through the object frame's origin: the true pose is upright at the
+    origin with any yaw), looks at that centre and zooms so that the object, projected through
+    the pinhole camera at :data:`_FRAMING_YAWS` yaws, spans on average :data:`FRAME_FILL` of the
+    frame width, unless that would put part of it outside :data:`FRAME_LIMIT` of the frame at
+    some yaw (a tall object, e.g. the bottle, then fills the height instead). Zooming (a narrow
+    ``fovy``) rather than moving closer keeps the cameras out of the probe's reach: ray origins
+    lie ~0.2 m out and the shaft trails 0.2 m behind them.
+
+    Args:
+        vertices: (N, 3) object vertices in the object frame (m); its convex hull is enough.
+        aspect: frame width / height.
+    """
+    v = np.asarray(vertices, dtype=float)
+    target = np.array([0.0, 0.0, 0.5 * (v[:, 2].min() + v[:, 2].max())])
+    yaws = np.linspace(0.0, 2.0 * np.pi, _FRAMING_YAWS, endpoint=False)
+    c, s = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
+    turned = np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], 0 * c + v[:, 2]], -1)
+    poses = {}
+    for name, offset in CAMERA_OFFSETS.items():
+        pos = target + np.asarray(offset, dtype=float)
+        quat = _look_at_quat(pos, target)
+        mat = np.empty(9)
+        mujoco.mju_quat2Mat(mat, quat)
+        local = (turned - pos) @ mat.reshape(3, 3)  # (yaw, vertex, camera xyz); depth is -z
+        tan_x, tan_y = local[..., 0] / -local[..., 2], local[..., 1] / -local[..., 2]
+        mean_width = float(np.mean(tan_x.max(axis=1) - tan_x.min(axis=1)))
+        tan_half_w = max(mean_width / (2.0 * FRAME_FILL), np.abs(tan_x).max() / FRAME_LIMIT)
+        tan_half = max(tan_half_w / aspect, np.abs(tan_y).max() / FRAME_LIMIT)
+        poses[name] = (pos, quat, float(np.degrees(2.0 * np.arctan(tan_half))))
+    return poses
+
+
+def _add_cameras(world, vertices: np.ndarray, aspect: float) -> None:
+    """The cameras of :func:`camera_poses`, each aimed at the object's bounding-cylinder centre."""
+    for name, (pos, quat, fovy) in camera_poses(vertices, aspect).items():
+        world.add("camera", name=name, pos=pos, quat=quat, fovy=fovy)
+
+
+def ghost_mesh(path, offset: float) -> trimesh.Trimesh:
+    """The visual mesh at ``path`` with every vertex moved ``offset`` (m) along its normal."""
+    mesh = trimesh.load(path, force="mesh", process=True)
+    return trimesh.Trimesh(mesh.vertices + offset * mesh.vertex_normals, mesh.faces, process=False)
+
+
+def _add_ghosts(root, visual, visual_mesh_path) -> None:
+    """Mocap bodies ``ghost_<name>`` with translucent copies of the object mesh, hidden (alpha 0).
+
+    Each ghost is the visual mesh inflated along its normals (:data:`GHOST_OFFSETS`, a fraction of
+    the object's size): a ghost at the true pose is a thin shell just outside the red surface, not
+    coplanar with it, so the depth test never flickers between the two (z-fighting), and the
+    estimate and prior shells are apart too; red showing through a ghost means misalignment.
+    """
+    bounds = trimesh.load(visual_mesh_path, force="mesh").bounds
+    size = float(np.linalg.norm(bounds[1] - bounds[0]))
+    for ghost, rgba in zip(GHOSTS, (ESTIMATE_RGBA, INITIAL_RGBA), strict=True):
+        mesh = ghost_mesh(visual_mesh_path, GHOST_OFFSETS[ghost] * size)
+        root.asset.add(
+            "mesh",
+            name=f"ghost_{ghost}_mesh",
+            file=mjcf.Asset(mesh.export(file_type="obj").encode(), ".obj"),
+        )
+        body = root.worldbody.add("body", name=f"ghost_{ghost}", mocap=True)
+        body.add(
+            "geom",
+            name=f"ghost_{ghost}_visual",
+            dclass=visual,
+            type="mesh",
+            mesh=f"ghost_{ghost}_mesh",
+            rgba=(*rgba[:3], 0.0),  # hidden until set_overlay shows it
+        )
 
 
 def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
@@ -153,21 +245,7 @@ def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
         diffuse=(0.35, 0.35, 0.35),
         castshadow=False,
     )
-    # Cameras ~0.55 m from the origin: with fovy 45 deg the frame spans ~0.45 m there, so the
-    # object (~0.15 m) fills ~1/3 of its height and ray origins ~0.2 m out stay in view.
-    target = np.zeros(3)
-    for name, pos in zip(
-        CAMERAS,
-        ((0.36, -0.36, 0.24), (0.0, -0.55, 0.06), (0.55, 0.0, 0.06), (0.0, 0.0, 0.6)),
-        strict=True,
-    ):
-        world.add(
-            "camera",
-            name=name,
-            pos=pos,
-            quat=_look_at_quat(np.asarray(pos, float), target),
-            fovy=45.0,
-        )
+    _add_cameras(world, asset.reference_mesh.convex_hull.vertices, config.width / config.height)
 
     obj = world.add("body", name="object")
     obj.add(
@@ -188,16 +266,7 @@ def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
             rgba=(0.5, 0.5, 0.5, 0.5),
         )
 
-    for ghost, rgba in zip(GHOSTS, (ESTIMATE_RGBA, INITIAL_RGBA), strict=True):
-        body = world.add("body", name=f"ghost_{ghost}", mocap=True)
-        body.add(
-            "geom",
-            name=f"ghost_{ghost}_visual",
-            dclass=visual,
-            type="mesh",
-            mesh="object_visual_mesh",
-            rgba=(*rgba[:3], 0.0),  # hidden until set_overlay shows it
-        )
+    _add_ghosts(root, visual, asset.visual_mesh_path)
 
     r = config.tip_radius
     # Parked above the object, pointing down, until the first touch places it.

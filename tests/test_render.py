@@ -1,6 +1,7 @@
 """Offscreen rendering, the Fig. 1 overlays and the frame callback."""
 
 import gymnasium
+import mujoco
 import numpy as np
 import pytest
 from _gl import require_gl
@@ -108,3 +109,42 @@ def test_headless_env_does_not_render():
     with pytest.raises(ValueError, match="rgb_array"):
         e.set_frame_callback(lambda frame: None)
     e.close()
+
+
+@pytest.mark.parametrize("name", ["bunny", "bracket"])
+def test_cameras_frame_the_object(name):
+    """The object spans ~40-80 % of the frame width (it used to be ~25 %) and stays in frame."""
+    e = gymnasium.make("TactilePose-v0", object=name, render_mode="rgb_array", width=320, height=240)
+    env = e.unwrapped
+    body = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    for seed in range(3):  # three yaws
+        env.reset(seed=seed)
+        with_object = env.render().astype(int)
+        env.model.body_pos[body] = (0.0, 0.0, 50.0)  # out of sight: the empty scene
+        empty = env.render().astype(int)
+        env.model.body_pos[body] = 0.0
+        mask = np.abs(with_object - empty).sum(axis=-1) > 30
+        cols, rows = np.flatnonzero(mask.any(axis=0)), np.flatnonzero(mask.any(axis=1))
+        width = (cols.max() - cols.min() + 1) / mask.shape[1]
+        assert 0.4 <= width <= 0.8, (seed, width)
+        assert cols.min() > 0 and cols.max() < 319 and rows.min() > 0 and rows.max() < 239
+    e.close()
+
+
+def test_ghost_near_the_truth_does_not_z_fight(env):
+    """A ghost 0.2 mm / 0.1 deg off the truth covers it evenly: no red speckle pokes through."""
+    env.reset(seed=0)
+    env.set_overlay()
+    plain = env.render().astype(int)
+    red = (plain[..., 0] > 150) & (plain[..., 0] > plain[..., 1] + 60)
+    c, s = np.cos(np.radians(0.1)), np.sin(np.radians(0.1))
+    T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    T[:3, 3] = (0.0002, -0.0001, 0.0001)
+    T_true = np.eye(4)
+    T_true[:3, :3] = env.data.xmat[env._object_body].reshape(3, 3)
+    env.set_overlay(estimate=T_true @ T)
+    ghost = env.render().astype(int)
+    env.set_overlay()
+    still_red = (ghost[..., 0] > 150) & (ghost[..., 0] > ghost[..., 1] + 60)
+    assert red.sum() > 1000 and still_red[red].mean() < 0.01
