@@ -114,7 +114,9 @@ def test_headless_env_does_not_render():
 @pytest.mark.parametrize("name", ["bunny", "bracket"])
 def test_cameras_frame_the_object(name):
     """The object spans ~40-80 % of the frame width (it used to be ~25 %) and stays in frame."""
-    e = gymnasium.make("TactilePose-v0", object=name, render_mode="rgb_array", width=320, height=240)
+    e = gymnasium.make(
+        "TactilePose-v0", object=name, render_mode="rgb_array", width=320, height=240
+    )
     env = e.unwrapped
     body = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_BODY, "object")
     for seed in range(3):  # three yaws
