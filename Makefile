@@ -36,7 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench.py --out bench_results.json
 
 assets: $(STAMP)
-	$(BIN)/python scripts/build_assets.py bunny
+	$(BIN)/python scripts/build_assets.py bunny --out assets
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache build *.egg-info

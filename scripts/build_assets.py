@@ -1,13 +1,17 @@
 #!/usr/bin/env python
 """Build an object's assets (reference surface, visual mesh, convex collision hulls, meta.json).
 
-    scripts/build_assets.py bunny                       # regenerate the bundled bunny
-    scripts/build_assets.py my_part.stl --name part     # any mesh in metres -> assets/part/
+    scripts/build_assets.py my_part.stl --name part     # -> ~/.cache/tactilepose/objects/part/
     scripts/build_assets.py scan.ply --name cup --size 0.12 --out /tmp/objects
+    scripts/build_assets.py bunny --out assets          # regenerate the bundled bunny (make assets)
 
-Afterwards ``gymnasium.make("TactilePose-v0", object="part")`` (a bundled name, when written
-into the default ``assets/``) or ``object="/tmp/objects/cup"`` (an asset directory) uses it.
-Unset options take the defaults of ``envs.asset_pipeline.build_object_assets``.
+The assets go to ``<--out>/<name>/``; ``--out`` defaults to the user cache the env already
+builds mesh files into (``$XDG_CACHE_HOME/tactilepose/objects``, ``~/.cache`` by default), never
+into the source tree or an installed package: the bundled ``assets/`` is written only when named
+(``--out assets``). Pass the printed directory to the env, e.g.
+``gymnasium.make("TactilePose-v0", object="~/.cache/tactilepose/objects/part")`` (names alone
+find only the bundled objects). Unset options take the defaults of
+``envs.asset_pipeline.build_object_assets``.
 """
 
 from __future__ import annotations
@@ -21,8 +25,8 @@ import time
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from assets import ASSETS_DIR
 from envs import asset_pipeline
+from envs.objects import cache_dir
 
 STAGES = ("load", "repair", "normalize", "decimate", "coacd", "stats", "write")
 OPTIONS = {  # flag: (build_object_assets keyword, type, help)
@@ -43,10 +47,17 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=fmt)
     parser.add_argument("mesh", help="'bunny' (the bundled Stanford bunny) or an OBJ/STL/PLY file")
     parser.add_argument("--name", help="asset name (default: 'bunny' or the file's stem)")
-    parser.add_argument("--out", type=pathlib.Path, default=ASSETS_DIR, help="parent directory")
+    parser.add_argument(
+        "--out",
+        type=pathlib.Path,
+        default=None,
+        help="parent directory (default: the user cache, $XDG_CACHE_HOME/tactilepose/objects; "
+        "'--out assets' rewrites the bundled assets)",
+    )
     for flag, (_, kind, text) in OPTIONS.items():
         parser.add_argument(flag, type=kind, help=text)
     args = parser.parse_args(argv)
+    out_dir = cache_dir() if args.out is None else args.out.expanduser()
     params = {
         key: getattr(args, flag[2:].replace("-", "_")) for flag, (key, _, _) in OPTIONS.items()
     }
@@ -66,7 +77,7 @@ def main(argv: list[str] | None = None) -> None:
 
         try:
             out = asset_pipeline.build_object_assets(
-                source, name, args.out, progress=progress, **params
+                source, name, out_dir, progress=progress, **params
             )
         except ValueError as err:
             parser.error(str(err))
@@ -76,7 +87,8 @@ def main(argv: list[str] | None = None) -> None:
     tqdm.write(
         f"{out}: {meta['hull_count']} hulls, extents {[round(x, 4) for x in meta['extents']]} m; "
         f"contacts to reference surface: median {d['median'] * 1e3:.3f}, p90 {d['p90'] * 1e3:.3f}"
-        f", max {d['max'] * 1e3:.3f} mm; {time.perf_counter() - t0:.1f} s"
+        f", max {d['max'] * 1e3:.3f} mm; {time.perf_counter() - t0:.1f} s\n"
+        f"use it with gymnasium.make('TactilePose-v0', object={str(out)!r})"
     )
 
 

@@ -208,3 +208,21 @@ def test_cli_reports_a_bad_mesh_by_path(tmp_path, capsys):
     assert exit_info.value.code == 2
     assert "missing.ply" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_cli_writes_into_the_user_cache_by_default(torus_file, tmp_path, monkeypatch, capsys):
+    """Without --out the assets go to $XDG_CACHE_HOME/tactilepose/objects/<name>, not assets/."""
+    spec = importlib.util.spec_from_file_location(
+        "build_assets", pathlib.Path(__file__).parents[1] / "scripts" / "build_assets.py"
+    )
+    cli = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cli)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    bundled = sorted(p.name for p in ASSETS_DIR.iterdir())
+    cli.main([str(torus_file), "--name", "ring", "--seed", "0"])
+    out = tmp_path / "cache" / "tactilepose" / "objects" / "ring"
+    assert (out / "meta.json").is_file()
+    assert sorted(p.name for p in ASSETS_DIR.iterdir()) == bundled  # source tree untouched
+    printed = capsys.readouterr().out
+    assert f"object={str(out)!r}" in printed  # how to use it: the printed asset directory
+    assert resolve_object(out).name == "ring"
