@@ -198,10 +198,15 @@ def prepare_batch(config: BatchConfig, out_dir: str | Path, existing: str = "ref
         done = {(r["criterion"], int(r["run"])) for r in kept}
     else:
         done = set()
+    resuming = existing == "resume"  # only a resume keeps videos already there (overwrite: none)
     todo = [
         j
         for j in jobs
-        if not (Path(j.video).is_file() if j.video else (j.spec.criterion, j.spec.run) in done)
+        if not (
+            resuming and Path(j.video).is_file()
+            if j.video
+            else (j.spec.criterion, j.spec.run) in done
+        )
     ]
     diameter = described["object_diameter_m"]
     return BatchPlan(config, out, existing, todo, len(jobs), kept, cfg, diameter)

@@ -64,6 +64,20 @@ def test_overwrite_replaces_outputs_and_stale_videos(tmp_path, reference):
     assert json.loads((tmp_path / "config.json").read_text())["finished"] is True
 
 
+def test_overwrite_renders_the_videos_again(tmp_path):
+    """A video already in the folder is stale under --overwrite: it is rendered again."""
+    from _gl import gl_backend_error
+
+    if (err := gl_backend_error()) is not None:
+        pytest.skip(f"no GL backend for offscreen rendering: {err}")
+    config = BatchConfig(criteria=("kl",), runs=1, videos=1, backend="serial", settings=TINY)
+    (tmp_path / "videos").mkdir()
+    (tmp_path / "videos" / "kl_run0.mp4").write_bytes(b"stale")
+    result = run_batch(config, tmp_path, existing="overwrite", report=False)
+    assert result.ran == 2  # the number episode and the video
+    assert (tmp_path / "videos" / "kl_run0.mp4").read_bytes()[4:8] == b"ftyp"  # an mp4 again
+
+
 def test_ctrl_c_keeps_rows_writes_summary_and_resume_finishes(tmp_path, reference):
     with pytest.raises(KeyboardInterrupt):
         run_batch(CONFIG, tmp_path, progress=stop_after(3))
