@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test fuzz objects lint format bench assets readme clean
+.PHONY: demo test fuzz objects paper lint format bench assets readme clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -19,6 +19,10 @@ demo: $(STAMP)
 objects: $(STAMP)
 	$(BIN)/python scripts/rollouts.py --object bunny,bottle,block,bracket --runs 30 --touches 20 \
 		--videos 0 --seed 0 --out docs/objects30 --overwrite
+
+paper: $(STAMP)
+	$(BIN)/python scripts/rollouts.py --criteria kl,renyi,fisher,bhattacharyya,wasserstein,eig,random \
+		--preset paper --runs 30 --touches 20 --videos 0 --seed 0 --out docs/paper30 --overwrite
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
