@@ -30,7 +30,7 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from agents.belief import PoseBelief, SensorModel, offsets_to_poses, tip_travel
+from agents.belief import PoseBelief, SensorModel, tip_travel
 from agents.candidates import BoxRaySampler
 from agents.information import touch_information
 from agents.planner import RayCaster, hypothetical_contacts
@@ -56,11 +56,10 @@ class BeliefAgent:
         min_tiqf_points: contacts before TIQF refines the belief's best pose.
         n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
-        estimator, plan_sigma, plan_jitter, hit_offset, aim: the estimate (``"mean"`` of the best
-            mode or ``"best"`` hypothesis), the planning noise factor, the kernel jitter of the
-            planning hypotheses (0: none), the candidate pool's sideways check (m), and where the
-            candidates aim (``"belief"`` or ``"estimate"``); the defaults are the measured best
-            (README, Current limits).
+        estimator, plan_sigma, hit_offset, aim: the estimate (``"mean"`` of the best mode or
+            ``"best"`` hypothesis), the planning noise factor, the candidate pool's sideways
+            check (m), and where the candidates aim (``"belief"`` or ``"estimate"``); the
+            defaults are the measured best (README, Current limits).
 
     Attributes:
         tiqf_wins: how often TIQF's refinement beat the belief's pose (diagnostic; ~16 % of the
@@ -83,7 +82,6 @@ class BeliefAgent:
         min_tiqf_points: int = 4,
         estimator: str = "mean",
         plan_sigma: float = 1.0,
-        plan_jitter: float = 0.0,
         hit_offset: float = 0.01,
         aim: str = "belief",
         n_model_points: int = 20000,
@@ -106,7 +104,7 @@ class BeliefAgent:
         self.n_candidates, self.n_plan = int(n_candidates), int(n_plan)
         self.min_tiqf_points = int(min_tiqf_points)
         self.estimator = estimator
-        self.plan_sigma, self.plan_jitter = float(plan_sigma), float(plan_jitter)
+        self.plan_sigma = float(plan_sigma)
         self.hit_offset = float(hit_offset)
         if aim not in ("belief", "estimate"):
             raise ValueError(f"aim must be 'belief' or 'estimate', got {aim!r}")
@@ -192,13 +190,8 @@ class BeliefAgent:
         if b.K > self.n_plan:  # systematic draws by weight: equal weights, duplicates add up
             pick = _systematic(w, self.n_plan, self.rng)
             poses, w = b.poses[pick], np.full(self.n_plan, 1.0 / self.n_plan)
-            theta = b.theta[pick]
         else:
-            poses, theta = b.poses, b.theta
-        if self.plan_jitter > 0.0:
-            spread = np.sqrt(b.weights @ (b.theta - b.weights @ b.theta) ** 2)
-            theta = theta + self.rng.standard_normal(theta.shape) * self.plan_jitter * spread
-            poses = offsets_to_poses(b.prior, theta)
+            poses = b.poses
         travel, cos_inc = tip_travel(self.caster, rays, poses, self.sensor.tip_radius)
         # The likelihood sees a contact's distance from each surface, i.e. a shift along the ray
         # times cos θ: compare predictions in that coordinate (mean cos θ of the ray's hits).
