@@ -9,12 +9,13 @@ Per episode (same protocol as :class:`agents.agent.TouchAgent`)::
 
 * Belief: :class:`agents.belief.PoseBelief` (misses and free space count from the first touch on,
   so there is no random phase).
-* Choice ``"mi"``: candidates from the same :class:`agents.candidates.BoxRaySampler` at the
-  estimate as every agent; the outcome each of ``n_plan`` hypotheses (systematic draws by weight)
-  predicts on each candidate comes from one embree call; the ray of largest I(Z; K) wins (first
-  maximum). Choice ``"random"`` (agent ``mi_random``): a random candidate that hits the estimate,
-  exactly as :class:`agents.RandomAgent` chooses, so the report separates what the belief gives
-  from what the choice of touch gives.
+* Candidates (:meth:`BeliefAgent._candidates`): the box-face rays of
+  :class:`agents.candidates.BoxRaySampler`, one per hypothesis drawn by weight, so they aim
+  where the object may be; the pool is those that robustly hit their own hypothesis.
+* Choice ``"mi"``: the outcome each of ``n_plan`` hypotheses (systematic draws by weight)
+  predicts on each pooled candidate comes from one embree call; the ray of largest I(Z; K) wins
+  (first maximum). Choice ``"random"`` (agent ``mi_random``): a uniform draw from the same pool,
+  so the report separates what the belief gives from what the choice of touch gives.
 * Estimate: the posterior mean of the best mode (:meth:`agents.belief.PoseBelief.mode_mean`;
   ``estimator="best"``: the hypothesis of highest likelihood); once ``min_tiqf_points`` contacts
   are known, TIQF (no restarts: the belief already chose the basin) re-registers all contacts
