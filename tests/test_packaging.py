@@ -6,6 +6,7 @@ the editable install's import hook lives in a ``.pth`` file of the project venv'
 Python does not process for directories added by a ``.pth`` line.
 """
 
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -20,7 +21,24 @@ ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow
 
 
+#: What the wheel is built from: copied to tmp first, so the build's ``build/`` and
+#: ``*.egg-info`` land there and the test writes nothing into the repository.
+SOURCES = ("pyproject.toml", "README.md", "LICENSE", "envs", "tiqf", "agents", "assets")
+
+
+def _copy_sources(dest: Path) -> Path:
+    skip = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info")
+    for name in SOURCES:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=skip)
+        else:
+            shutil.copy2(src, dest / name)
+    return dest
+
+
 def test_wheel_installs_and_env_runs_from_another_directory(tmp_path):
+    source = _copy_sources(tmp_path / "source")
     wheel_dir = tmp_path / "wheel"
     subprocess.run(
         [
@@ -33,7 +51,7 @@ def test_wheel_installs_and_env_runs_from_another_directory(tmp_path):
             "-q",
             "-w",
             str(wheel_dir),
-            str(ROOT),
+            str(source),
         ],
         check=True,
     )
