@@ -28,6 +28,7 @@ SOURCES = ("pyproject.toml", "README.md", "LICENSE", "envs", "tiqf", "agents", "
 
 def _copy_sources(dest: Path) -> Path:
     skip = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info")
+    dest.mkdir(parents=True)
     for name in SOURCES:
         src = ROOT / name
         if src.is_dir():
