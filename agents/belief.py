@@ -329,8 +329,7 @@ class PoseBelief:
         w = self.weights
         mean = w @ self.theta
         spread = np.sqrt(w @ (self.theta - mean) ** 2)  # (6,) weighted std per coordinate
-        positions = (rng.uniform() + np.arange(self.K)) / self.K
-        index = np.minimum(np.searchsorted(np.cumsum(w), positions), self.K - 1)
+        index = systematic(w, self.K, rng)
         self.theta, self.poses, self.log_lik = (
             self.theta[index],
             self.poses[index],
@@ -343,12 +342,20 @@ class PoseBelief:
             proposal = self.theta + rng.standard_normal((self.K, 6)) * step
             inside = np.all(np.abs(proposal) <= self.half, axis=1)  # box prior: else reject
             ll = np.full(self.K, -np.inf)
-            if inside.any():
-                ll[inside] = self.log_posterior(offsets_to_poses(self.prior, proposal[inside]))
+            if inside.any():  # inside the box by construction: no support check needed here
+                moved = offsets_to_poses(self.prior, proposal[inside])
+                ll[inside] = self._log_likelihood(moved, slice(None)).sum(axis=1)
             accept = np.log(rng.uniform(size=self.K)) < ll - self.log_lik  # MH, symmetric q
             self.theta[accept] = proposal[accept]
             self.log_lik[accept] = ll[accept]
             self.poses = offsets_to_poses(self.prior, self.theta)
+
+
+def systematic(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n,) indices drawn by systematic resampling of normalized ``weights`` (K,): one uniform
+    offset, then n evenly spaced positions on the cumulative weights."""
+    positions = (rng.uniform() + np.arange(n)) / n
+    return np.minimum(np.searchsorted(np.cumsum(weights), positions), len(weights) - 1)
 
 
 def _normalize(log_w: np.ndarray) -> np.ndarray:

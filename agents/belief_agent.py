@@ -29,9 +29,8 @@ import time
 
 import numpy as np
 import trimesh
-from scipy.spatial.transform import Rotation
 
-from agents.belief import PoseBelief, SensorModel, tip_travel
+from agents.belief import PoseBelief, SensorModel, systematic, tip_travel
 from agents.candidates import BoxRaySampler
 from agents.information import touch_information
 from agents.planner import RayCaster, hypothetical_contacts
@@ -180,7 +179,7 @@ class BeliefAgent:
             rays = self.sampler.sample(T, C, self.rng)  # (C, 6)
             hits = hypothetical_contacts(self.caster, rays, T, 0.3, self.hit_offset)
             return rays, np.isfinite(hits[:, 0])
-        pick = _systematic(self.belief.weights, C, self.rng)
+        pick = systematic(self.belief.weights, C, self.rng)
         rays, o_obj, d_obj = self.sampler.sample_at(self.belief.poses[pick], self.rng)
         return rays, self.caster.robust_hits_object_frame(o_obj, d_obj, self.hit_offset, 0.3)
 
@@ -189,7 +188,7 @@ class BeliefAgent:
         b = self.belief
         w = b.weights
         if b.K > self.n_plan:  # systematic draws by weight: equal weights, duplicates add up
-            pick = _systematic(w, self.n_plan, self.rng)
+            pick = systematic(w, self.n_plan, self.rng)
             poses, w = b.poses[pick], np.full(self.n_plan, 1.0 / self.n_plan)
         else:
             poses = b.poses
@@ -251,14 +250,3 @@ class BeliefAgent:
         """(3, 3) covariance (rad²) of the body-frame rotation error vector log(R̂ᵀ R) about the
         estimate, from the belief's hypotheses."""
         return self.belief.rotation_covariance(self.estimate)
-
-
-def _systematic(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """(n,) indices drawn by systematic resampling of ``weights`` (K,) (normalized)."""
-    positions = (rng.uniform() + np.arange(n)) / n
-    return np.minimum(np.searchsorted(np.cumsum(weights), positions), len(weights) - 1)
-
-
-def rotation_error_vector(T_est: np.ndarray, T_true: np.ndarray) -> np.ndarray:
-    """(3,) body-frame rotation vector log(R̂ᵀ R) (rad) of the estimate's error."""
-    return Rotation.from_matrix(T_est[:3, :3].T @ T_true[:3, :3]).as_rotvec()
