@@ -1,6 +1,7 @@
 """Touch agents for TactilePose: candidate rays, one-step lookahead, TIQF agents, the pose-belief
-agents (``mi``, ``mi_random``), presets, ICP baseline; and the experiment harness (rollouts,
-batches, report) in the modules that import ``envs`` lazily.
+agents (``mi``, ``mi_random``), presets, ICP baseline: what a robot would run. Importing it loads
+neither ``envs`` nor ``mujoco``; the experiment harness (episodes in the env, batches, reports) is
+the subpackage :mod:`agents.harness`, which is not imported here.
 
 >>> agent = make_agent("kl", env.unwrapped.object_mesh, np.random.default_rng(0))  # doctest: +SKIP
 """
@@ -14,14 +15,14 @@ from agents.agent import InfoGainAgent, RandomAgent, TouchAgent
 from agents.belief_agent import BeliefAgent
 from agents.icp import IcpEstimator
 
-CRITERIA = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig")
+GAIN_CRITERIA = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig")
 """Information-gain criteria of :class:`InfoGainAgent` (keys of ``tiqf.divergences.CRITERIA``)."""
 
 BELIEF_AGENTS = ("mi", "mi_random")
 """Agents with a pose-hypothesis belief (:class:`BeliefAgent`): expected-information touches, and
 random touches scored by the same belief and estimator (the control)."""
 
-AGENT_NAMES = (*CRITERIA, "random", *BELIEF_AGENTS)
+AGENT_NAMES = (*GAIN_CRITERIA, "random", *BELIEF_AGENTS)
 """Every name :func:`make_agent` accepts; ``random`` is :class:`RandomAgent`."""
 
 
@@ -36,14 +37,15 @@ def make_agent(
         rng: the agent's generator.
         **kwargs: passed to the agent (:class:`agents.agent.TouchAgent` for the paper agents,
             :class:`agents.belief_agent.BeliefAgent` for the belief agents; the harness builds
-            them from the env's settings, :meth:`agents.rollout.RolloutSettings.agent_kwargs`).
+            them from the env's settings,
+            :meth:`agents.harness.rollout.RolloutSettings.agent_kwargs`).
     """
     if name == "random":
         return RandomAgent(object_mesh, rng=rng, **kwargs)
     if name in BELIEF_AGENTS:
         choice = "mi" if name == "mi" else "random"
         return BeliefAgent(object_mesh, choice=choice, rng=rng, **kwargs)
-    if name in CRITERIA:
+    if name in GAIN_CRITERIA:
         return InfoGainAgent(object_mesh, criterion=name, rng=rng, **kwargs)
     raise ValueError(f"agent name must be one of {AGENT_NAMES}, got {name!r}")
 
@@ -52,7 +54,7 @@ __all__ = [
     "AGENT_NAMES",
     "BELIEF_AGENTS",
     "BeliefAgent",
-    "CRITERIA",
+    "GAIN_CRITERIA",
     "IcpEstimator",
     "InfoGainAgent",
     "RandomAgent",

@@ -51,7 +51,8 @@ import time
 import numpy as np
 import trimesh
 
-from agents.candidates import DEFAULT_MARGIN, WORKSPACE_HALF, BoxRaySampler
+from agents.candidates import BoxRaySampler
+from agents.config import TouchAgentConfig
 from agents.consistency import free_space_penalty, prior_support_penalty
 from agents.planner import (
     RayCaster,
@@ -66,9 +67,14 @@ from tiqf.divergences import CRITERIA
 from tiqf.measurement import tangent_basis
 from tiqf.quaternion import pose_to_matrix
 
-DEFAULT_TIQF_KWARGS = {"restarts": 18, "restart_deg": 45.0, "prune_after": 15}
-"""TIQF settings of the agents beyond TIQF's defaults: restart rings at 15°, 30°, 45°; 15 iterations
-before pruning (see :mod:`agents.consistency`); ``tiqf_kwargs`` overrides them."""
+N_MODEL_POINTS = 20000
+"""Surface samples of the mesh the filter uses for correspondences."""
+
+MODEL_SEED = 0
+"""Seed of those samples: fixed, never the agent's ``rng`` (a reused agent acts like a new one)."""
+
+SIGMA0 = 1e4
+"""Initial covariance scale of the filter, Σ0 = SIGMA0 · I4 (uninformative)."""
 
 
 def _check_rng(rng) -> np.random.Generator:
@@ -86,25 +92,14 @@ class TouchAgent:
         n_candidates: candidate rays per decision.
         n_random_touches: contacts gathered by random touches before registration starts.
         rng: the agent's only source of randomness (None: a fresh ``np.random.default_rng()``).
-        noise_std: contact noise (m per axis) assumed by the filter; ρ = 8σ² (tiqf.rho_from_noise).
-        box_margin: clearance of the ray starts beyond the box corners (m), see
-            :mod:`agents.candidates`.
-        jitter_deg: maximal tilt of candidate rays away from the face normal (degrees).
-        n_model_points: surface samples of the mesh used by the filter for correspondences.
-        model_seed: seed of those samples (fixed: they never depend on ``rng``, so an agent
-            reused across episodes behaves like a fresh one).
-        sigma0: initial covariance scale, Σ0 = sigma0 · I4.
-        workspace_half: half side of the workspace cube (m).
-        min_incidence_cos, hit_offset (m), random_after_miss: the safeguards against misses
-            described in the module docstring.
-        pose_samples: 1 = the paper's hypothetical touch at the estimate; K > 1 = the gain
-            averaged over the estimate and K - 1 poses drawn from the belief (not the default,
-            see the module docstring); pose_inflation: variance factor of those draws.
-        free_space_margin: tolerance (m) of :meth:`free_space_penalty`; None: no penalty.
-        prior_max_deg: support of the prior's rotation (deg) for :meth:`pose_penalty`; None: off.
-        tiqf_kwargs: keyword arguments for :class:`tiqf.TIQF`, over :data:`DEFAULT_TIQF_KWARGS`.
+        config: the agent's settings (:class:`agents.config.TouchAgentConfig`; default: its
+            defaults, the ``"default"`` preset at the paper's settings; :mod:`agents.config`
+            builds them from a preset and the env's settings).
+        **settings: fields of :class:`agents.config.TouchAgentConfig` replacing ``config``'s
+            (e.g. ``hit_offset=0.0``); ValueError names an unknown one.
 
     Attributes:
+        config: the :class:`agents.config.TouchAgentConfig` in use.
         filter: the :class:`tiqf.TIQF` (built once, reset per episode).
         last_decision: dict of the last :meth:`act`: ``candidates`` (C, 6) rays, ``points`` (C, 3)
             hypothetical contacts at the estimate (NaN = miss or dropped by the safeguards;
@@ -125,75 +120,33 @@ class TouchAgent:
         n_random_touches: int = 3,
         rng: np.random.Generator | None = None,
         *,
-        noise_std: float = 0.005,
-        box_margin: float = DEFAULT_MARGIN,
-        jitter_deg: float = 0.0,
-        n_model_points: int = 20000,
-        model_seed: int = 0,
-        sigma0: float = 1e4,
-        workspace_half: float = WORKSPACE_HALF,
-        min_incidence_cos: float = 0.3,
-        hit_offset: float = 0.01,
-        random_after_miss: bool = True,
-        pose_samples: int = 1,
-        pose_inflation: float = 4.0,
-        free_space_margin: float | None = 0.015,
-        prior_max_deg: float | None = 60.0,
-        tiqf_kwargs: dict | None = None,
+        config: TouchAgentConfig | None = None,
+        **settings,
     ) -> None:
         if not isinstance(object_mesh, trimesh.Trimesh):
             raise ValueError(f"object_mesh must be a trimesh.Trimesh, got {type(object_mesh)!r}")
-        integers = (
-            ("n_candidates", n_candidates, 1),
-            ("n_random_touches", n_random_touches, 0),
-            ("n_model_points", n_model_points, 3),
-            ("pose_samples", pose_samples, 1),
-        )
-        for name, value, low in integers:
+        for name, value, low in (("n_candidates", n_candidates, 1),
+                                 ("n_random_touches", n_random_touches, 0)):  # fmt: skip
             if not isinstance(value, int | np.integer) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-        optional = (free_space_margin, prior_max_deg)
-        checks = (
-            ("min_incidence_cos", min_incidence_cos, -1.0 <= min_incidence_cos < 1.0, "in [-1, 1)"),
-            ("hit_offset", hit_offset, hit_offset >= 0.0, "a length >= 0 m"),
-            ("pose_inflation", pose_inflation, pose_inflation > 0.0, "a factor > 0"),
-            ("free_space_margin", free_space_margin, optional[0] is None or optional[0] > 0.0,
-             "a length > 0 m or None"),
-            ("prior_max_deg", prior_max_deg, optional[1] is None or optional[1] > 0.0,
-             "an angle > 0 deg or None"),
-        )  # fmt: skip
-        for name, value, ok, want in checks:
-            if not (ok and (value is None or np.isfinite(value))):
-                raise ValueError(f"{name} must be {want}, got {value!r}")
-        self.free_space_margin = None if free_space_margin is None else float(free_space_margin)
-        self.prior_max_deg = None if prior_max_deg is None else float(prior_max_deg)
-        self.pose_samples = int(pose_samples)
-        self.pose_inflation = float(pose_inflation)
+        self.config = TouchAgentConfig.from_kwargs(config, **settings)
         self.rng = np.random.default_rng() if rng is None else _check_rng(rng)
         self.mesh = object_mesh.copy()
         self.n_candidates = int(n_candidates)
         self.n_random_touches = int(n_random_touches)
-        self.min_incidence_cos = float(min_incidence_cos)
-        self.hit_offset = float(hit_offset)
-        self.random_after_miss = bool(random_after_miss)
         self._missed = False
-        self.sampler = BoxRaySampler(
-            self.mesh.bounds,
-            margin=box_margin,
-            jitter=np.deg2rad(jitter_deg),
-            workspace_half=workspace_half,
-        )
+        self.sampler = BoxRaySampler(self.mesh.bounds)
         self.caster = RayCaster(self.mesh)
         model_points, _ = trimesh.sample.sample_surface_even(
-            self.mesh, n_model_points, seed=np.random.default_rng(model_seed)
+            self.mesh, N_MODEL_POINTS, seed=np.random.default_rng(MODEL_SEED)
         )
         self.model_points = np.asarray(model_points)  # (M, 3) object frame, m
         self.filter = TIQF(  # ρ = 8 σ² (tiqf.rho_from_noise, docs/math.md)
             self.model_points,
             np.eye(4),
-            sigma0=sigma0,
-            noise_std=noise_std,
-            **({"penalty": self.pose_penalty} | DEFAULT_TIQF_KWARGS | (tiqf_kwargs or {})),
+            sigma0=SIGMA0,
+            noise_std=self.config.noise_std,
+            **({"penalty": self.pose_penalty} | self.config.tiqf_settings()),
         )
         self._points = np.empty((0, 3))
         self._contact_rays = np.empty((0, 6))  # rays that made the contacts (world)
@@ -233,7 +186,8 @@ class TouchAgent:
         start = time.perf_counter()
         T = self.estimate
         rays = self.sampler.sample(T, self.n_candidates, self.rng)  # (C, 6)
-        if len(self._points) < self.n_random_touches or (self.random_after_miss and self._missed):
+        random_phase = len(self._points) < self.n_random_touches
+        if random_phase or (self.config.random_after_miss and self._missed):
             hits = self._hits(rays, T)
             scores = np.full(len(rays), -np.inf)
             index = self._random_hit(hits)
@@ -283,16 +237,16 @@ class TouchAgent:
         ``free_space_margin``) + :func:`agents.consistency.prior_support_penalty` (if
         ``prior_max_deg``; 1 m² beyond ``prior_max_deg`` from the prior's rotation)."""
         penalty = np.zeros(len(poses))
-        if self.free_space_margin is not None:
+        if self.config.free_space_margin is not None:
             penalty += self.free_space_penalty(poses)
-        if self.prior_max_deg is not None and self._prior is not None:
-            penalty += prior_support_penalty(self._prior, poses, self.prior_max_deg)
+        if self.config.prior_max_deg is not None and self._prior is not None:
+            penalty += prior_support_penalty(self._prior, poses, self.config.prior_max_deg)
         return penalty
 
     def free_space_penalty(self, poses: np.ndarray) -> np.ndarray:
         """:func:`agents.consistency.free_space_penalty` (K,) m² of poses (K, 4, 4) against this
         episode's contacts and missed rays, tolerance ``free_space_margin`` (m)."""
-        args = (self._points, self._contact_rays, self._miss_rays, self.free_space_margin)
+        args = (self._points, self._contact_rays, self._miss_rays, self.config.free_space_margin)
         return free_space_penalty(self.caster, poses, *args)
 
     # ------------------------------------------------------------------ state
@@ -326,7 +280,8 @@ class TouchAgent:
 
     def _hits(self, rays: np.ndarray, T: np.ndarray) -> np.ndarray:
         """Hypothetical contacts (C, 3) at the estimate with the miss safeguards (NaN = miss)."""
-        return hypothetical_contacts(self.caster, rays, T, self.min_incidence_cos, self.hit_offset)
+        cfg = self.config
+        return hypothetical_contacts(self.caster, rays, T, cfg.min_incidence_cos, cfg.hit_offset)
 
     def _random_hit(self, hits: np.ndarray) -> int:
         """A uniformly random candidate that hits the estimate (any candidate if none hits)."""
@@ -360,14 +315,15 @@ class InfoGainAgent(TouchAgent):
         self.criterion = criterion
 
     def _choose(self, rays: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        if self.pose_samples == 1:  # the paper's point prediction at the estimate
-            hits = hypothetical_contacts(self.caster, rays, T, self.min_incidence_cos)
+        if self.config.pose_samples == 1:  # the paper's point prediction at the estimate
+            hits = hypothetical_contacts(self.caster, rays, T, self.config.min_incidence_cos)
             scores = lookahead_scores(self.filter, hits, self.criterion)
-            drop_edge_hits(self.caster, rays, T, hits, scores, self.hit_offset)
+            drop_edge_hits(self.caster, rays, T, hits, scores, self.config.hit_offset)
         else:  # expectation over poses drawn from the belief (module docstring)
-            poses = sample_poses(self.filter, self.pose_samples, self.rng, self.pose_inflation)
+            cfg = self.config
+            poses = sample_poses(self.filter, cfg.pose_samples, self.rng, cfg.pose_inflation)
             scores, _ = expected_scores(
-                self.filter, self.caster, rays, poses, self.criterion, self.min_incidence_cos
+                self.filter, self.caster, rays, poses, self.criterion, self.config.min_incidence_cos
             )
             hits, _ = self.caster.cast(rays, T)
             hits[~np.isfinite(scores)] = np.nan

@@ -25,14 +25,89 @@ from __future__ import annotations
 
 import inspect
 import math
-from dataclasses import asdict, dataclass
+import numbers
+from dataclasses import asdict, dataclass, field, fields
 
-from agents.agent import DEFAULT_TIQF_KWARGS
 from tiqf import TIQF
+
+DEFAULT_TIQF_KWARGS = {"restarts": 18, "restart_deg": 45.0, "prune_after": 15}
+"""TIQF settings of the agents beyond TIQF's defaults: restart rings at 15°, 30°, 45°; 15 iterations
+before pruning (see :mod:`agents.consistency`); ``tiqf_kwargs`` overrides them."""
 
 _TIQF_OWN_DEFAULTS = {
     k: inspect.signature(TIQF.__init__).parameters[k].default for k in DEFAULT_TIQF_KWARGS
 }  # TIQF's own restart settings, replacing the agents' (paper preset)
+
+
+def _bad(name: str, value, want: str) -> ValueError:
+    return ValueError(f"{name} must be {want}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class TouchAgentConfig:
+    """Every setting of the paper agents (:class:`agents.agent.TouchAgent`) besides the candidate
+    and random-touch counts; the defaults are the ``"default"`` preset at the paper's settings.
+
+    Attributes:
+        noise_std: contact noise (m per axis) assumed by the filter; ρ = 8σ² (tiqf.rho_from_noise).
+        min_incidence_cos, hit_offset (m), random_after_miss: the safeguards against misses
+            (:mod:`agents.agent`); 0, 0, False: none.
+        free_space_margin: tolerance (m) of the free-space penalty
+            (:func:`agents.consistency.free_space_penalty`); None: no penalty.
+        prior_max_deg: support of the prior's rotation (deg) for the prior-support penalty;
+            None: off.
+        pose_samples: 1 = the paper's hypothetical touch at the estimate; K > 1 = the gain averaged
+            over the estimate and K - 1 poses drawn from the belief (not the default, see
+            :func:`agents.planner.expected_scores`); pose_inflation: variance factor of the draws.
+        tiqf_kwargs: keyword arguments of :class:`tiqf.TIQF`, over :data:`DEFAULT_TIQF_KWARGS`.
+    """
+
+    noise_std: float = 0.005
+    min_incidence_cos: float = 0.3
+    hit_offset: float = 0.01
+    random_after_miss: bool = True
+    free_space_margin: float | None = 0.015
+    prior_max_deg: float | None = 60.0
+    pose_samples: int = 1
+    pose_inflation: float = 4.0
+    tiqf_kwargs: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        finite = {k: v for k, v in asdict(self).items() if isinstance(v, float | int)}
+        for name, value in finite.items():
+            if not math.isfinite(value):
+                raise _bad(name, value, "finite")
+        if not self.noise_std > 0.0:
+            raise _bad("noise_std", self.noise_std, "a length > 0 m")
+        if not -1.0 <= self.min_incidence_cos < 1.0:
+            raise _bad("min_incidence_cos", self.min_incidence_cos, "in [-1, 1)")
+        if not self.hit_offset >= 0.0:
+            raise _bad("hit_offset", self.hit_offset, "a length >= 0 m")
+        if not (isinstance(self.pose_samples, numbers.Integral) and self.pose_samples >= 1):
+            raise _bad("pose_samples", self.pose_samples, "an integer >= 1")
+        if not self.pose_inflation > 0.0:
+            raise _bad("pose_inflation", self.pose_inflation, "a factor > 0")
+        if self.free_space_margin is not None and not self.free_space_margin > 0.0:
+            raise _bad("free_space_margin", self.free_space_margin, "a length > 0 m or None")
+        if self.prior_max_deg is not None and not self.prior_max_deg > 0.0:
+            raise _bad("prior_max_deg", self.prior_max_deg, "an angle > 0 deg or None")
+        if not isinstance(self.tiqf_kwargs, dict):
+            raise _bad("tiqf_kwargs", self.tiqf_kwargs, "a dict of tiqf.TIQF arguments")
+
+    @classmethod
+    def from_kwargs(cls, config: TouchAgentConfig | None = None, **kwargs) -> TouchAgentConfig:
+        """``config`` (default: the defaults) with the fields in ``kwargs`` replaced; ValueError
+        naming any keyword that is not a field."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(kwargs) - names)
+        if unknown:
+            raise ValueError(f"unknown TouchAgent settings {unknown}; expected {sorted(names)}")
+        base = asdict(config) if config is not None else {}
+        return cls(**(base | kwargs))
+
+    def tiqf_settings(self) -> dict:
+        """The restart settings given to :class:`tiqf.TIQF`: the agents' over TIQF's own."""
+        return DEFAULT_TIQF_KWARGS | self.tiqf_kwargs
 
 
 @dataclass(frozen=True)
@@ -70,7 +145,7 @@ class Preset:
         min_incidence_cos, hit_offset (m), random_after_miss: the miss safeguards of
             :class:`agents.agent.TouchAgent`.
         consistency: the free-space and prior-support penalties of :mod:`agents.consistency`
-            (with :data:`agents.agent.DEFAULT_TIQF_KWARGS`); False: TIQF with its own defaults.
+            (with :data:`DEFAULT_TIQF_KWARGS`); False: TIQF with its own defaults.
     """
 
     name: str
@@ -79,8 +154,13 @@ class Preset:
     random_after_miss: bool
     consistency: bool
 
+    def touch_agent_config(self, env: EnvSettings) -> TouchAgentConfig:
+        """The paper agents' :class:`TouchAgentConfig` for ``env``'s settings."""
+        return TouchAgentConfig(**self.touch_agent_kwargs(env))
+
     def touch_agent_kwargs(self, env: EnvSettings) -> dict:
-        """Keyword arguments of :class:`agents.agent.TouchAgent` for ``env``'s settings."""
+        """The :class:`TouchAgentConfig` fields this preset sets for ``env``'s settings (keyword
+        arguments of :class:`agents.agent.TouchAgent`)."""
         kwargs = {
             "noise_std": env.noise_std,
             "min_incidence_cos": self.min_incidence_cos,

@@ -22,13 +22,13 @@ random touches too); the planner stays the paper's one-step lookahead:
   hypotheses (``penalty`` of :class:`tiqf.TIQF`) and restarts whenever it is > 0.
 * ``prior_max_deg`` = 60°: :func:`prior_support_penalty`, a rotation farther from the prior's is
   outside the prior's support (the env's ±30° per Euler axis is at most 52° away) and costs 1 m².
-* :data:`agents.agent.DEFAULT_TIQF_KWARGS` (restart rings at 15°, 30°, 45°; 15 iterations before
+* :data:`agents.config.DEFAULT_TIQF_KWARGS` (restart rings at 15°, 30°, 45°; 15 iterations before
   pruning, so the right hypothesis converges before it is compared) and ``n_model_points`` 20 000
   (was 3000).
 
-Measured with :func:`agents.batch.run_batch` (30 paired runs x 20 touches, 500 candidates), median
-ADI at touch 15 and success (ADI < 1 cm), before -> after: KL 11.8 mm 23 % -> 5.3 mm 90 %, Rényi
-11.8 23 % -> 5.3 87 %, Fisher 12.2 23 % -> 5.7 87 %, Bhattacharyya 11.8 23 % -> 5.3 90 %,
+Measured with :func:`agents.harness.batch.run_batch` (30 paired runs x 20 touches, 500 candidates),
+median ADI at touch 15 and success (ADI < 1 cm), before -> after: KL 11.8 mm 23 % -> 5.3 mm 90 %,
+Rényi 11.8 23 % -> 5.3 87 %, Fisher 12.2 23 % -> 5.7 87 %, Bhattacharyya 11.8 23 % -> 5.3 90 %,
 Wasserstein 11.9 37 % -> 5.4 83 %, EIG 11.6 27 % -> 5.6 87 %, random 10.3 47 % -> 6.5 93 %. Median
 rotation error at 15: KL 33.6° -> 8.7°, random 33.8° -> 12.5°; contacts per 20 touches: KL 15.0 ->
 17.3, random 17.7 -> 18.2. The mean rotation error still peaks at touches 5-10 (5-8 contacts).

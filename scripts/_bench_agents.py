@@ -2,8 +2,8 @@
 
 ``decision(...)`` plays a real 30-touch episode on ``TactilePose-v0`` with each agent, then times
 ``act()`` with 1000 candidates (sampling, embree ray casting, TIQF lookahead, scoring) on that
-30-contact belief. ``paper_table(...)`` runs ``agents.batch.run_batch`` with the paper's settings
-(5 criteria x 6 runs x 30 touches, 500 candidates, no video) on 2 worker processes.
+30-contact belief. ``paper_table(...)`` runs ``agents.harness.batch.run_batch`` with the paper's
+settings (5 criteria x 6 runs x 30 touches, 500 candidates, no video) on 2 worker processes.
 """
 
 from __future__ import annotations
@@ -19,10 +19,9 @@ import numpy as np  # noqa: E402
 
 import envs  # noqa: E402,F401  (registers TactilePose-v0)
 from agents import AGENT_NAMES, make_agent  # noqa: E402
-from agents.batch import BatchConfig, run_batch  # noqa: E402
-from agents.rollout import RolloutSettings  # noqa: E402
-
-PAPER_CRITERIA = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein")
+from agents.harness.batch import BatchConfig, run_batch  # noqa: E402
+from agents.harness.claims import PAPER_CRITERIA  # noqa: E402
+from agents.harness.rollout import RolloutSettings  # noqa: E402
 
 
 def decision(candidates: int = 1000, touches: int = 30, repeats: int = 30, seed: int = 0) -> dict:

@@ -23,8 +23,8 @@ import numpy as np  # noqa: E402
 
 import envs  # noqa: E402,F401  (registers TactilePose-v0)
 from agents import make_agent  # noqa: E402
-from agents.batch import BatchConfig, run_batch  # noqa: E402
-from agents.rollout import RolloutSettings  # noqa: E402
+from agents.harness.batch import BatchConfig, run_batch  # noqa: E402
+from agents.harness.rollout import RolloutSettings  # noqa: E402
 
 
 def _played_agent(env, touches: int, seed: int, **kwargs):

@@ -1,4 +1,4 @@
-"""Fuzz TactilePose-v0's actions and TIQF's inputs (envs/fuzz.py); prints a table of outcomes.
+"""Fuzz TactilePose-v0's actions and TIQF's inputs (agents/harness/fuzz.py); prints outcomes.
 
     python scripts/fuzz.py --cases 10000 --seed 0      # = make fuzz
 
@@ -17,7 +17,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from envs import fuzz  # noqa: E402
+from agents.harness import fuzz  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,13 +18,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tqdm import tqdm  # noqa: E402
 
-from agents.rollout import CRITERIA, EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed  # noqa: E402
-from agents.video import record_episode  # noqa: E402
+from agents import AGENT_NAMES  # noqa: E402
+from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed  # noqa: E402
+from agents.harness.video import record_episode  # noqa: E402
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--criterion", choices=CRITERIA, default="kl")
+    p.add_argument("--criterion", choices=AGENT_NAMES, default="kl")
     p.add_argument("--touches", type=int, default=10, help="touches in the episode")
     p.add_argument("--seed", type=int, default=0, help="base seed (as in rollouts.py)")
     p.add_argument("--run", type=int, default=0, help="run index (as in rollouts.py)")

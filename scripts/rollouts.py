@@ -5,7 +5,7 @@
         --workers 1 --videos 0 --out /tmp/tiny
 
 Writes DIR/results.csv, DIR/config.json, DIR/summary.md, DIR/plots/*.png and DIR/videos/*.mp4 (see
-agents/batch.py) and prints the summary. A DIR that is not empty is refused unless --resume
+agents/harness/batch.py) and prints the summary. A DIR that is not empty is refused unless --resume
 (finish the missing episodes of the same configuration, keeping the finished ones) or
 --overwrite (delete the previous batch's outputs first). Ctrl-C keeps the finished episodes and
 writes their summary; --resume finishes the batch later.
@@ -24,8 +24,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tqdm import tqdm  # noqa: E402
 
-from agents.backends import WorkerDied  # noqa: E402
-from agents.batch import (  # noqa: E402
+from agents import AGENT_NAMES  # noqa: E402
+from agents.config import PRESETS  # noqa: E402
+from agents.harness.backends import WorkerDied  # noqa: E402
+from agents.harness.batch import (  # noqa: E402
     BatchConfig,
     default_workers,
     execute_batch,
@@ -33,8 +35,7 @@ from agents.batch import (  # noqa: E402
     prepare_batch,
     prepare_objects,
 )
-from agents.config import PRESETS  # noqa: E402
-from agents.rollout import CRITERIA, RolloutSettings  # noqa: E402
+from agents.harness.rollout import RolloutSettings  # noqa: E402
 
 
 class _Formatter(argparse.RawTextHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
@@ -53,8 +54,8 @@ def _parser() -> _Parser:
     p = _Parser(prog="rollouts.py", description=__doc__, formatter_class=_Formatter)
     p.add_argument(
         "--criteria",
-        default=",".join(CRITERIA),
-        help=f"comma-separated, from {', '.join(CRITERIA)}",
+        default=",".join(AGENT_NAMES),
+        help=f"comma-separated, from {', '.join(AGENT_NAMES)}",
     )
     p.add_argument("--runs", type=int, default=6, help="paired runs per criterion")
     p.add_argument("--touches", type=int, default=30, help="touches per episode")

@@ -1,4 +1,8 @@
-"""Whether MuJoCo can render offscreen here: rendering tests skip only without a GL backend."""
+"""Whether MuJoCo can render offscreen here: rendering tests skip only without a GL backend.
+
+Where rendering must be tested (CI: ``.ci/run`` sets ``TACTILEPOSE_REQUIRE_GL=1``), a missing
+backend fails those tests instead of skipping them, so a broken EGL setup cannot pass unseen.
+"""
 
 import functools
 import os
@@ -27,8 +31,16 @@ def gl_backend_error(timeout_s: float = 60.0) -> str | None:
     return None
 
 
+REQUIRE_GL_VAR = "TACTILEPOSE_REQUIRE_GL"
+"""Set to 1 to make the rendering tests fail, not skip, without a GL backend."""
+
+
 def require_gl() -> None:
-    """Skip the calling test, saying why, if MuJoCo cannot render offscreen here."""
+    """Skip the calling test, saying why, if MuJoCo cannot render offscreen here; fail instead
+    when ``TACTILEPOSE_REQUIRE_GL=1``."""
     reason = gl_backend_error()
-    if reason is not None:
-        pytest.skip(f"rendering not tested: {reason}")
+    if reason is None:
+        return
+    if os.environ.get(REQUIRE_GL_VAR) == "1":
+        pytest.fail(f"{REQUIRE_GL_VAR}=1 but {reason}")
+    pytest.skip(f"rendering not tested: {reason}")

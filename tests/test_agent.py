@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers TactilePose-v0)
-from agents import AGENT_NAMES, CRITERIA, InfoGainAgent, RandomAgent, make_agent
+from agents import AGENT_NAMES, GAIN_CRITERIA, InfoGainAgent, RandomAgent, make_agent
 from agents.candidates import BoxRaySampler
 from tiqf.divergences import CRITERIA as TIQF_CRITERIA
 from tiqf.quaternion import pose_to_matrix
@@ -132,7 +132,7 @@ def test_info_gain_shrinks_the_posterior_more_than_random_touches():
             logdet[name].append(np.linalg.slogdet(agent.filter.cov)[1])
     env.close()
     random_ld = np.array(logdet["random"])
-    for name in CRITERIA:
+    for name in GAIN_CRITERIA:
         gain = random_ld - np.array(logdet[name])  # > 0: smaller posterior than random's
         assert gain.mean() > 0.5, (name, gain)
         assert (gain > 0).sum() >= 5, (name, gain)
@@ -156,7 +156,7 @@ def test_free_space_penalty_spares_the_truth_and_flags_contradicting_poses(env, 
     penalty = agent.free_space_penalty(np.stack([T_gt, flip, shifted]))
     assert penalty[0] == 0.0 and (penalty[1:] > 0).all(), penalty
     # one violation weighs margin² / N (m²): a whole number of violations
-    violations = penalty * contacts / agent.free_space_margin**2
+    violations = penalty * contacts / agent.config.free_space_margin**2
     np.testing.assert_allclose(violations, np.round(violations), atol=1e-9)
     # outside the prior's support (> prior_max_deg from the prior's rotation): + 1 m²
     prior = pose_to_matrix(obs["prior_pose"])
@@ -197,14 +197,14 @@ def test_lazy_edge_check_chooses_what_checking_every_hit_would(env, mesh):
     for _ in range(5):
         rays = agent.sampler.sample(T, 400, agent.rng)
         scores, hits, index = agent._choose(rays, T)
-        full = hypothetical_contacts(agent.caster, rays, T, agent.min_incidence_cos, 0.01)
+        full = hypothetical_contacts(agent.caster, rays, T, agent.config.min_incidence_cos, 0.01)
         expected = lookahead_scores(agent.filter, full, agent.criterion)
         assert index == int(np.argmax(expected))
         np.testing.assert_allclose(scores[index], expected[index], rtol=1e-12)
 
 
 def test_factory_and_bad_arguments(mesh):
-    assert set(CRITERIA) <= set(TIQF_CRITERIA)
+    assert set(GAIN_CRITERIA) <= set(TIQF_CRITERIA)
     assert isinstance(make_agent("random", mesh, np.random.default_rng(0)), RandomAgent)
     agent = make_agent("eig", mesh, np.random.default_rng(0), n_candidates=10)
     assert isinstance(agent, InfoGainAgent) and agent.criterion == "eig"

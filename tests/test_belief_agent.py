@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from agents import BeliefAgent, make_agent
-from agents.comparison import touches_to_stay
-from agents.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
+from agents.harness.comparison import touches_to_stay
+from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
 from envs.objects import resolve_object
 
 MESH = resolve_object("bunny").reference_mesh

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from _gl import gl_backend_error
 
-from agents.batch import BatchConfig, run_batch
-from agents.rollout import CSV_COLUMNS, RolloutSettings
+from agents.harness.batch import BatchConfig, run_batch
+from agents.harness.rollout import CSV_COLUMNS, RolloutSettings
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow
@@ -176,14 +176,15 @@ def test_unwritable_out_and_missing_ray_are_one_line_errors(tmp_path):
 
 def test_ctrl_c_then_refused_then_resume(tmp_path):
     """Ctrl-C: one line, finished rows and their summary kept; rerun refused; --resume finishes;
-    --resume with another configuration refused, nothing changed."""
-    out = tmp_path / "out"
-    cmd = [sys.executable, SCRIPT, *TINY_ARGS, "--runs", "12", "--out", str(out)]
+    --resume with another configuration refused, nothing changed. 40 runs (80 episodes of ~50 ms):
+    the interrupt is sent after the first episode, seconds before the batch could end."""
+    out, runs = tmp_path / "out", "40"
+    cmd = [sys.executable, SCRIPT, *TINY_ARGS, "--runs", runs, "--out", str(out)]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and proc.poll() is None:
         csv_path = out / "results.csv"
-        if csv_path.is_file() and len(csv_path.read_text().splitlines()) > 1 + 4:
+        if csv_path.is_file() and len(csv_path.read_text().splitlines()) >= 1 + 4:
             break
         time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
@@ -194,15 +195,15 @@ def test_ctrl_c_then_refused_then_resume(tmp_path):
     assert "Interrupted: " in (out / "summary.md").read_text()
     kept = (out / "results.csv").read_text()
 
-    assert_usage_error(run_cli([*TINY_ARGS, "--runs", "12", "--out", str(out)], tmp_path),
+    assert_usage_error(run_cli([*TINY_ARGS, "--runs", runs, "--out", str(out)], tmp_path),
                        "not empty", "--resume")  # fmt: skip
-    proc = run_cli([*TINY_ARGS, "--runs", "12", "--seed", "1", "--resume", "--out", str(out)],
+    proc = run_cli([*TINY_ARGS, "--runs", runs, "--seed", "1", "--resume", "--out", str(out)],
                    tmp_path)  # fmt: skip
     assert_usage_error(proc, "configuration differs in run_seeds, seed")
     assert (out / "results.csv").read_text() == kept
 
-    proc = run_cli([*TINY_ARGS, "--runs", "12", "--resume", "--out", str(out)], tmp_path)
+    proc = run_cli([*TINY_ARGS, "--runs", runs, "--resume", "--out", str(out)], tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     with open(out / "results.csv", newline="") as f:
-        assert len(list(csv.DictReader(f))) == 2 * 12 * 4
+        assert len(list(csv.DictReader(f))) == 2 * 40 * 4
     assert json.loads((out / "config.json").read_text())["finished"] is True

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.comparison import answer_table, objects_markdown, paired_test, touches_to_stay
-from agents.report import LABELS, Results
+from agents.harness.comparison import answer_table, objects_markdown, paired_test, touches_to_stay
+from agents.harness.results import LABELS, Results
 
 T = np.arange(1, 7)
 

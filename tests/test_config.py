@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from agents.config import PRESETS, EnvSettings, belief_agent_kwargs, get_preset
-from agents.rollout import RolloutSettings
+from agents.config import PRESETS, EnvSettings, TouchAgentConfig, belief_agent_kwargs, get_preset
+from agents.harness.rollout import RolloutSettings
 
 
 def test_default_preset_derives_the_thresholds_from_the_env():
@@ -43,3 +43,21 @@ def test_unknown_preset_and_bad_settings_raise():
         RolloutSettings(preset="icra")
     with pytest.raises(ValueError, match="tip_radius"):
         EnvSettings(tip_radius=0.0)
+
+
+def test_touch_agent_config_is_the_one_place_for_settings():
+    """Defaults = the default preset at the paper's settings; a preset gives a whole config;
+    keyword settings replace fields; unknown or bad ones raise ValueError naming them."""
+    assert PRESETS["default"].touch_agent_config(EnvSettings()) == TouchAgentConfig()
+    paper = PRESETS["paper"].touch_agent_config(EnvSettings())
+    assert paper.hit_offset == 0.0 and paper.tiqf_settings()["restarts"] == 6
+    assert TouchAgentConfig.from_kwargs(paper, hit_offset=0.02).hit_offset == 0.02
+    assert TouchAgentConfig.from_kwargs(paper, hit_offset=0.02).min_incidence_cos == 0.0
+    with pytest.raises(ValueError, match="box_margin"):
+        TouchAgentConfig.from_kwargs(box_margin=0.1)
+    for name, bad in [("noise_std", 0.0), ("min_incidence_cos", 1.0), ("hit_offset", -1e-3),
+                      ("pose_samples", 1.5), ("pose_inflation", float("nan")),
+                      ("free_space_margin", 0.0), ("prior_max_deg", -1.0),
+                      ("tiqf_kwargs", [("restarts", 2)])]:  # fmt: skip
+        with pytest.raises(ValueError, match=name):
+            TouchAgentConfig(**{name: bad})

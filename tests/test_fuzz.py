@@ -1,4 +1,4 @@
-"""Property tests (Hypothesis) over actions and TIQF inputs, through envs.fuzz's checkers."""
+"""Property tests (Hypothesis) over actions and TIQF inputs (agents.harness.fuzz's checkers)."""
 
 import functools
 import math
@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from envs import fuzz
+from agents.harness import fuzz
 from envs.actions import validate_action
 
 SETTINGS = settings(

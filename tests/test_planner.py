@@ -6,7 +6,7 @@ import trimesh
 from _bunny_points import bunny_points, touch_trial
 from scipy.spatial.transform import Rotation
 
-from agents import CRITERIA
+from agents import GAIN_CRITERIA
 from agents.planner import (
     RayCaster,
     align_signs,
@@ -133,7 +133,7 @@ LINE_RAYS = np.array(
 )
 
 
-@pytest.mark.parametrize("criterion", CRITERIA)
+@pytest.mark.parametrize("criterion", GAIN_CRITERIA)
 def test_the_ray_that_constrains_the_free_rotation_wins(line_filter, criterion):
     hits, _ = RayCaster(BOX).cast(LINE_RAYS, line_filter.pose)
     assert np.isnan(hits[1]).all() and np.isfinite(np.delete(hits, 1, axis=0)).all()
@@ -154,7 +154,7 @@ def test_score_posteriors_treats_q_and_minus_q_alike(line_filter):
     hits, _ = RayCaster(BOX).cast(LINE_RAYS[[0, 2, 3]], line_filter.pose)
     means, covs = line_filter.lookahead(hits)
     flipped = means * np.array([1.0, -1.0, 1.0])[:, None]
-    for criterion in CRITERIA:
+    for criterion in GAIN_CRITERIA:
         a = score_posteriors(means, covs, line_filter.mean, line_filter.cov, criterion)
         b = score_posteriors(flipped, covs, line_filter.mean, line_filter.cov, criterion)
         np.testing.assert_allclose(a, b, rtol=1e-12)
@@ -184,7 +184,7 @@ def test_cast_poses_matches_one_cast_per_pose():
     assert np.isnan(o[:, :5]).all()
 
 
-@pytest.mark.parametrize("criterion", CRITERIA)
+@pytest.mark.parametrize("criterion", GAIN_CRITERIA)
 def test_expected_scores_average_the_gain_over_poses_a_miss_counts_zero(line_filter, criterion):
     caster = RayCaster(BOX)
     T = line_filter.pose

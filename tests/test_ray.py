@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from agents.backends import RAY_CHUNKS_PER_WORKER, Job, WorkerDied, ray_chunks
-from agents.batch import BatchConfig, run_batch
-from agents.rollout import EpisodeSpec, RolloutSettings
+from agents.harness.backends import RAY_CHUNKS_PER_WORKER, Job, WorkerDied, ray_chunks
+from agents.harness.batch import BatchConfig, run_batch
+from agents.harness.rollout import EpisodeSpec, RolloutSettings
 
 ray = pytest.importorskip("ray")
 pytestmark = pytest.mark.slow

@@ -5,16 +5,12 @@ import csv
 import numpy as np
 import pytest
 
-from agents.claims import PAPER_CRITERIA
-from agents.report import (
-    _plot_labels,
-    checkpoints,
-    load_results,
-    summary_markdown,
-    touches_to_reach,
-    write_report,
-)
-from agents.rollout import CRITERIA, CSV_COLUMNS
+from agents import AGENT_NAMES as CRITERIA
+from agents.harness.claims import PAPER_CRITERIA
+from agents.harness.plots import _plot_labels
+from agents.harness.report import summary_markdown, write_report
+from agents.harness.results import checkpoints, load_results, touches_to_reach
+from agents.harness.rollout import CSV_COLUMNS
 
 DIAMETER = 0.2  # m
 

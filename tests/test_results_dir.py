@@ -9,9 +9,9 @@ import signal
 
 import pytest
 
-from agents.backends import WorkerDied
-from agents.batch import BatchConfig, run_batch, run_objects
-from agents.rollout import CSV_COLUMNS, RolloutSettings
+from agents.harness.backends import WorkerDied
+from agents.harness.batch import BatchConfig, run_batch, run_objects
+from agents.harness.rollout import CSV_COLUMNS, RolloutSettings
 
 TINY = RolloutSettings(touches=5, candidates=40)
 TIMING = ("decide_ms", "update_ms")

@@ -7,9 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from agents.batch import BatchConfig, make_jobs, run_batch
-from agents.provenance import git_revision, package_versions
-from agents.rollout import (
+from agents.harness.batch import BatchConfig, make_jobs, run_batch
+from agents.harness.provenance import git_revision, package_versions
+from agents.harness.rollout import (
     CSV_COLUMNS,
     EpisodeRunner,
     EpisodeSpec,

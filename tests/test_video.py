@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from _gl import require_gl
 
-from agents.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
-from agents.video import Annotator, check_frame_size
+from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
+from agents.harness.video import Annotator, check_frame_size
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -19,8 +19,13 @@ from dataclasses import asdict, dataclass
 from typing import Protocol
 
 import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
-from agents import AGENT_NAMES
+from agents import AGENT_NAMES, BELIEF_AGENTS, IcpEstimator, make_agent
+from agents.config import EnvSettings, belief_agent_kwargs, get_preset
+from tiqf import metrics
+from tiqf.quaternion import pose_to_matrix
 
 CSV_COLUMNS = (
     "criterion",
@@ -42,9 +47,6 @@ CSV_COLUMNS = (
 """Columns of ``results.csv``, in order: the design's columns, the ICP baseline extras, then
 ``rot_nees``, the normalized estimation error squared eᵀ P⁻¹ e of the rotation (e the body-frame
 rotation vector log(R̂ᵀ R), P the agent's covariance of it; 3 on average when consistent)."""
-
-CRITERIA = AGENT_NAMES
-"""Every criterion name an episode accepts (``random`` = :class:`agents.RandomAgent`)."""
 
 METRIC_POINTS_SEED = 0
 """Seed of the surface samples used by ADD/ADI (fixed: identical in every process and episode)."""
@@ -96,7 +98,6 @@ class RolloutSettings:
             raise ValueError(f"noise_std must be a positive length in m, got {self.noise_std!r}")
         if not (math.isfinite(self.fps) and self.fps > 0):
             raise ValueError(f"fps must be a positive frame rate, got {self.fps!r}")
-        from agents.config import get_preset
 
         get_preset(self.preset)
         self.env_settings()  # validates the ranges and the tip radius
@@ -120,7 +121,6 @@ class RolloutSettings:
 
     def env_settings(self):
         """The :class:`agents.config.EnvSettings` the agents are told."""
-        from agents.config import EnvSettings
 
         return EnvSettings(
             self.noise_std, self.tip_radius, self.prior_translation_range,
@@ -130,8 +130,6 @@ class RolloutSettings:
     def agent_kwargs(self, criterion: str = "random") -> dict:
         """Keyword arguments of :func:`agents.make_agent` for ``criterion`` (besides name, mesh
         and rng): the preset's for the paper agents, the env's settings for the belief agents."""
-        from agents import BELIEF_AGENTS
-        from agents.config import belief_agent_kwargs, get_preset
 
         env = self.env_settings()
         if criterion in BELIEF_AGENTS:
@@ -149,8 +147,8 @@ class EpisodeSpec:
     seed: int
 
     def __post_init__(self) -> None:
-        if self.criterion not in CRITERIA:
-            raise ValueError(f"criterion must be one of {CRITERIA}, got {self.criterion!r}")
+        if self.criterion not in AGENT_NAMES:
+            raise ValueError(f"criterion must be one of {AGENT_NAMES}, got {self.criterion!r}")
         if not isinstance(self.run, int | np.integer) or self.run < 0:
             raise ValueError(f"run must be an integer >= 0, got {self.run!r}")
 
@@ -182,7 +180,6 @@ def metric_points(mesh, n: int) -> np.ndarray:
 def rotation_nees(agent, T_gt: np.ndarray) -> float:
     """eᵀ P⁻¹ e of the agent's rotation estimate: e = log(R̂ᵀ R) (3,) rad (body frame), P =
     ``agent.rotation_covariance()`` (3, 3) rad²; NaN if P is not positive definite."""
-    from scipy.spatial.transform import Rotation
 
     e = Rotation.from_matrix(agent.estimate[:3, :3].T @ T_gt[:3, :3]).as_rotvec()
     P = agent.rotation_covariance()
@@ -195,7 +192,7 @@ def rotation_nees(agent, T_gt: np.ndarray) -> float:
 
 
 class EpisodeHooks(Protocol):
-    """Callbacks of :meth:`EpisodeRunner.run` (used by :mod:`agents.video`)."""
+    """Callbacks of :meth:`EpisodeRunner.run` (used by :mod:`agents.harness.video`)."""
 
     def on_reset(self, obs: dict, info: dict, agent) -> None: ...
 
@@ -218,10 +215,8 @@ class EpisodeRunner:
 
     def __init__(self, settings: RolloutSettings, render: bool = False) -> None:
         import gymnasium
-        from scipy.spatial import cKDTree
 
         import envs  # noqa: F401  (registers TactilePose-v0)
-        from agents import IcpEstimator
 
         self.settings = settings
         self.env = gymnasium.make("TactilePose-v0", **settings.env_kwargs(render))
@@ -235,7 +230,6 @@ class EpisodeRunner:
     def agent(self, criterion: str, rng: np.random.Generator):
         """The agent for ``criterion``: built once per runner (embree BVH, 20 000 model points,
         KD-tree: ~65 ms) and reused; ``reset(obs, rng=...)`` clears its episode state."""
-        from agents import make_agent
 
         if criterion not in self._agents:
             self._agents[criterion] = make_agent(
@@ -245,7 +239,6 @@ class EpisodeRunner:
 
     def errors(self, T_gt: np.ndarray, T_est: np.ndarray) -> tuple[float, float, float, float]:
         """(position m, rotation deg, ADD m, ADI m) of ``T_est`` against ``T_gt`` (4x4 each)."""
-        from tiqf import metrics
 
         pts = self.metric_points
         return (
@@ -257,7 +250,6 @@ class EpisodeRunner:
 
     def run(self, spec: EpisodeSpec, hooks: EpisodeHooks | None = None) -> list[dict]:
         """Play one episode; returns ``settings.touches`` rows keyed by :data:`CSV_COLUMNS`."""
-        from tiqf.quaternion import pose_to_matrix
 
         rng = agent_rng(spec.seed)
         agent = self.agent(spec.criterion, rng)

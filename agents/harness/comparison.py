@@ -1,6 +1,6 @@
 """The answer a batch exists for: does choosing touches pay off? Touches to 1 cm and paired tests.
 
-For every agent of a batch (:class:`agents.report.Results`), over the paired runs:
+For every agent of a batch (:class:`agents.harness.results.Results`), over the paired runs:
 
 * touches to ADI < 1 cm, two ways: the *first* touch at which the ADI is below 1 cm, and the
   touch from which it *stays* below 1 cm to the end of the episode (a lucky early estimate can
@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import wilcoxon
 
-from agents.claims import SUCCESS_ADI_M
+from agents.harness.results import SUCCESS_ADI_M
 
 ANSWER_TOUCH = 15
 """Touch at which success and ADI are reported in the answer table."""
@@ -147,7 +147,7 @@ def _p(p: float) -> str:
 
 def objects_markdown(results: dict, labels: dict[str, str]) -> str:
     """Markdown of the answer table of each object: ``results`` maps an object's name to its
-    :class:`agents.report.Results` (one batch each, the same seeds)."""
+    :class:`agents.harness.results.Results` (one batch each, the same seeds)."""
     out = ["# Active touches on several objects", ""]
     for name, res in results.items():
         n = len(res.runs)

@@ -14,11 +14,16 @@ import platform
 import subprocess
 import sys
 from collections.abc import Iterable
+from dataclasses import asdict, fields
 from importlib import metadata
 from pathlib import Path
 
-from agents.rollout import RolloutSettings
+from agents import BeliefAgent, IcpEstimator, TouchAgent
+from agents.config import TouchAgentConfig
+from agents.harness.rollout import RolloutSettings
 from tiqf.metrics import object_diameter
+
+_CONFIG_FIELDS = {f.name for f in fields(TouchAgentConfig)}
 
 PACKAGES = (
     "tactilepose",
@@ -91,9 +96,6 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
     import gymnasium
 
     import envs  # noqa: F401  (registers TactilePose-v0)
-    from agents.agent import TouchAgent
-    from agents.belief_agent import BeliefAgent
-    from agents.icp import IcpEstimator
 
     kwargs = settings.env_kwargs(render=False)
     env = gymnasium.make("TactilePose-v0", **kwargs)
@@ -102,7 +104,9 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
         env_args = _defaults(type(env.unwrapped).__init__) | kwargs
     finally:
         env.close()
-    agent_args = _defaults(TouchAgent.__init__) | settings.agent_kwargs("random")
+    touch = _defaults(TouchAgent.__init__) | settings.agent_kwargs("random")
+    own = {k: touch.pop(k) for k in list(touch) if k in _CONFIG_FIELDS}
+    agent_args = touch | asdict(TouchAgentConfig.from_kwargs(touch.pop("config"), **own))
     belief_args = _defaults(BeliefAgent.__init__) | settings.agent_kwargs("mi")
     for args in (agent_args, belief_args):
         args.pop("rng", None)

@@ -3,7 +3,7 @@
 Each claim becomes one generated sentence: the claim, the numbers measured on this run, the rule
 used and the verdict (holds / does not hold / not checked when the run lacks what the rule needs).
 Nothing here is hand-written about a particular run; every number comes from
-:class:`agents.report.Results`.
+:class:`agents.harness.results.Results`.
 
 The claims (paper §III) and the rules:
 
@@ -24,18 +24,13 @@ The claims (paper §III) and the rules:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:
-    from agents.report import Results
+from agents import GAIN_CRITERIA
+from agents.harness.results import SUCCESS_ADI_M, Results, checkpoints
 
 PAPER_CRITERIA = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein")
 """The five criteria the paper compares (``eig`` and ``random`` are ours)."""
-
-SUCCESS_ADI_M = 0.01
-"""The paper's accuracy bar: ADI < 1 cm (m)."""
 
 SIMILAR_SPREAD_M = 0.002
 """Claim 3 rule: max - min of the median ADI at touch 15 over criteria (m)."""
@@ -151,8 +146,6 @@ def _claim5(res: Results, paper: list[str], t15: int) -> str:
 
 def check_claims(res: Results) -> str:
     """Markdown list of the paper's five claims with numbers and verdicts for ``res``."""
-    from agents.report import checkpoints
-
     t_last = int(res.touches[-1])
     t15 = min(CLAIM_TOUCH, t_last)
     cps = checkpoints(t_last)
@@ -180,8 +173,6 @@ def check_claims(res: Results) -> str:
 
 def _baselines(res: Results, t15: int) -> str:
     """Reference numbers beside the claims (no verdict): random choice and ICP at touch t15."""
-    from agents import CRITERIA as GAIN_CRITERIA
-
     gain = [c for c in res.criteria if c in GAIN_CRITERIA]
     parts = []
     if gain:

@@ -1,16 +1,17 @@
 """Episode videos: the probe driving along each chosen ray, contacts accumulating, pose ghosts, ADI.
 
-:func:`record_episode` plays one episode (:meth:`agents.rollout.EpisodeRunner.run` with hooks) on a
-runner whose env renders (``render_mode="rgb_array"``) and writes an H.264 mp4 (imageio-ffmpeg,
-libx264, yuv420p). Frames come from the env's frame callback every 1/fps s of *simulated* time while
-the probe moves along the ray, so the motion is visible; after each touch the updated scene is held
-for ``hold_s``. The overlay (``env.unwrapped.set_overlay``) shows the chosen ray (blue), the contact
-points so far (black), the prior (blue ghost) and the current estimate (green ghost) over the true
+:func:`record_episode` plays one episode (:meth:`agents.harness.rollout.EpisodeRunner.run` with
+hooks) on a runner whose env renders (``render_mode="rgb_array"``) and writes an H.264 mp4
+(imageio-ffmpeg, libx264, yuv420p). Frames come from the env's frame callback every 1/fps s of
+*simulated* time while the probe moves along the ray, so the motion is visible; after each touch the
+updated scene is held for ``hold_s``. The overlay (``env.unwrapped.set_overlay``) shows the chosen
+ray (blue), the contact points so far (black), the prior (blue ghost) and the current estimate
+(green ghost) over the true
 object (red, paper Fig. 1 colours). A text bar on every frame gives criterion, touch number and the
 current ADI.
 
 Render only in the main process of a program that never forks afterwards, or in children started
-with ``spawn`` (EGL + fork hangs); :mod:`agents.batch` does the latter.
+with ``spawn`` (EGL + fork hangs); :mod:`agents.harness.batch` does the latter.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.rollout import EpisodeRunner, EpisodeSpec
+from agents.harness.rollout import EpisodeRunner, EpisodeSpec
 
 MACRO_BLOCK = 16
 """H.264 macro block: frame width and height must be multiples of it."""

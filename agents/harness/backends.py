@@ -4,7 +4,7 @@ or ``ray`` (Ray actors on a local or an existing cluster).
 Each backend is a generator ``backend(jobs, config) -> (job, rows), ...`` that yields episodes as
 they finish, in any order; closing it early (an exception in the consumer, Ctrl-C) stops the
 running episodes and the workers. An episode's rows never depend on the backend, the worker or the
-order (:class:`agents.rollout.EpisodeRunner`), so every backend gives the same rows.
+order (:class:`agents.harness.rollout.EpisodeRunner`), so every backend gives the same rows.
 
 - ``process``: ``workers`` processes started with ``spawn`` (a forked child of a process that
   rendered through EGL hangs), one job at a time each over a pipe, so the job each worker runs is
@@ -27,7 +27,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from multiprocessing.connection import wait as wait_any
 
-from agents.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings
+from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings
 
 BACKENDS = ("process", "ray", "serial")
 
@@ -75,7 +75,7 @@ class JobRunner:
         """Numbers job -> its rows; video job -> writes the mp4 and returns no rows."""
         if job.video is None:
             return job, self.runner(False).run(job.spec)
-        from agents.video import record_episode
+        from agents.harness.video import record_episode
 
         record_episode(self.runner(True), job.spec, job.video)
         return job, []

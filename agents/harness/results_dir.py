@@ -24,7 +24,7 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
-from agents.rollout import CSV_COLUMNS
+from agents.harness.rollout import CSV_COLUMNS
 
 EXISTING = ("refuse", "overwrite", "resume")
 """What to do with an output folder that is not empty."""

@@ -2,22 +2,22 @@
 
 :func:`run_batch` = :func:`prepare_batch` (every check, nothing written) + :func:`execute_batch`.
 It builds the job list (:func:`make_jobs`: run-major, so an interrupted batch holds complete pairs
-of criteria first; video episodes last), runs it on a backend (:mod:`agents.backends`) and writes,
-under the output folder,
+of criteria first; video episodes last), runs it on a backend (:mod:`agents.harness.backends`) and
+writes, under the output folder,
 
 - ``config.json``: every setting, the per-run seeds, package versions, git revision, machine
   (written first with ``finished: false``, completed with the wall time at the end);
-- ``results.csv``: one row per episode x touch (:data:`agents.rollout.CSV_COLUMNS`), appended and
-  flushed as each episode finishes, so an interrupted batch keeps what finished; sorted by
-  (criterion, run, touch) at the end;
+- ``results.csv``: one row per episode x touch (:data:`agents.harness.rollout.CSV_COLUMNS`),
+  appended and flushed as each episode finishes, so an interrupted batch keeps what finished;
+  sorted by (criterion, run, touch) at the end;
 - ``videos/{criterion}_run{r}.mp4`` for runs 0..K-1 (extra episodes with the same seeds);
-- ``summary.md`` and ``plots/`` (:func:`agents.report.write_report`).
+- ``summary.md`` and ``plots/`` (:func:`agents.harness.report.write_report`).
 
 A folder that is not empty is refused unless ``existing`` is ``"overwrite"`` or ``"resume"``
-(:mod:`agents.results_dir` defines both and what "the same configuration" is). On Ctrl-C
+(:mod:`agents.harness.results_dir` defines both and what "the same configuration" is). On Ctrl-C
 (KeyboardInterrupt) the finished rows are kept, ``config.json`` says ``interrupted`` and the
 summary and plots of what finished are written before the interrupt goes on; any other error
-(e.g. :class:`agents.backends.WorkerDied`) keeps the finished rows and writes no summary.
+(e.g. :class:`agents.harness.backends.WorkerDied`) keeps the finished rows and writes no summary.
 """
 
 from __future__ import annotations
@@ -30,11 +30,16 @@ from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 
-from agents import results_dir as rd
-from agents.backends import BACKENDS, RUNNERS, Job, WorkerDied, import_ray
-from agents.provenance import describe_object_and_defaults, git_revision, machine, package_versions
-from agents.rollout import (
-    CRITERIA,
+from agents import AGENT_NAMES
+from agents.harness import results_dir as rd
+from agents.harness.backends import BACKENDS, RUNNERS, Job, WorkerDied, import_ray
+from agents.harness.provenance import (
+    describe_object_and_defaults,
+    git_revision,
+    machine,
+    package_versions,
+)
+from agents.harness.rollout import (
     CSV_COLUMNS,
     METRIC_POINTS_SEED,
     EpisodeSpec,
@@ -56,7 +61,7 @@ class BatchConfig:
     ``video_criteria`` (None: every criterion). ``ray_address``: the Ray cluster to connect to
     (backend ``"ray"`` only; None: an initialised Ray or a new local one)."""
 
-    criteria: tuple[str, ...] = CRITERIA
+    criteria: tuple[str, ...] = AGENT_NAMES
     runs: int = 6
     seed: int = 0
     workers: int = field(default_factory=default_workers)
@@ -69,9 +74,9 @@ class BatchConfig:
     def __post_init__(self) -> None:
         crits = tuple(self.criteria)
         object.__setattr__(self, "criteria", crits)
-        bad = [c for c in crits if c not in CRITERIA]
+        bad = [c for c in crits if c not in AGENT_NAMES]
         if not crits or bad or len(set(crits)) != len(crits):
-            raise ValueError(f"criteria must be distinct names from {CRITERIA}, got {crits}")
+            raise ValueError(f"criteria must be distinct names from {AGENT_NAMES}, got {crits}")
         for name, low in (("runs", 1), ("workers", 1), ("videos", 0), ("seed", 0)):
             v = getattr(self, name)
             if not isinstance(v, int) or v < low:
@@ -176,7 +181,7 @@ def prepare_batch(config: BatchConfig, out_dir: str | Path, existing: str = "ref
         config: the batch.
         out_dir: output folder (created by :func:`execute_batch`).
         existing: ``"refuse"``, ``"overwrite"`` or ``"resume"`` a folder that is not empty
-            (:mod:`agents.results_dir`).
+            (:mod:`agents.harness.results_dir`).
     """
     rd.check_existing(existing)
     out = Path(out_dir).resolve()
@@ -221,7 +226,7 @@ def _finish(plan: BatchPlan, stream: rd.CsvStream, ran: int, wall: float, report
     cfg.update(finished=not interrupted, **({"interrupted": True} if interrupted else {}))
     rd.write_json_atomic(plan.out / "config.json", cfg)
     if report and n_rows:
-        from agents.report import write_report
+        from agents.harness.report import write_report
 
         note = f"Interrupted: {episodes} of {plan.total} episodes finished." if interrupted else ""
         s = plan.config.settings
@@ -315,10 +320,10 @@ def execute_objects(
     plan: ObjectsPlan, progress: Callable[[int, int, Job], None] | None = None
 ) -> list[BatchResult]:
     """Run an :func:`prepare_objects` plan, then write ``out/summary.md`` (every object's answer
-    table, :func:`agents.comparison.objects_markdown`). Overwrite also removes the batch folders
-    of objects no longer run."""
-    from agents.comparison import objects_markdown
-    from agents.report import LABELS, load_results
+    table, :func:`agents.harness.comparison.objects_markdown`). Overwrite also removes the batch
+    folders of objects no longer run."""
+    from agents.harness.comparison import objects_markdown
+    from agents.harness.results import LABELS, load_results
 
     if plan.existing == "overwrite":
         rd.remove_outputs(plan.out)
@@ -340,7 +345,7 @@ def run_objects(
 ) -> list[BatchResult]:
     """:func:`run_batch` of ``config`` once per object (the same seeds), into ``out_dir/<name>/``,
     then ``out_dir/summary.md``: the answer table of every object
-    (:func:`agents.comparison.objects_markdown`). Every object is checked before any runs.
+    (:func:`agents.harness.comparison.objects_markdown`). Every object is checked before any runs.
 
     Args:
         config: the batch; its ``settings.object`` is replaced by each of ``objects``.

@@ -1,0 +1,114 @@
+"""A batch's ``results.csv`` loaded for reports: per-criterion (runs, touches) arrays.
+
+:func:`load_results` reads the CSV (columns :data:`agents.harness.rollout.CSV_COLUMNS`, one row
+per episode x touch) into :class:`Results`; the constants here fix the report's checkpoints,
+order and labels, shared by :mod:`agents.harness.report`, :mod:`agents.harness.plots`,
+:mod:`agents.harness.claims` and :mod:`agents.harness.comparison`. Errors stay in SI units (m,
+deg for rotation).
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from agents import AGENT_NAMES
+from agents.harness.rollout import CSV_COLUMNS
+
+CHECKPOINTS = (5, 10, 15, 20, 30)
+"""Touch counts at which the tables and box plots report the error distribution."""
+
+SUCCESS_ADI_M = 0.01
+"""The paper's accuracy bar: ADI < 1 cm (m)."""
+
+SUCCESS_TOUCH = 15
+"""Touch count at which success rates are reported (the paper's ~15 touches)."""
+
+CRITERIA_ORDER = AGENT_NAMES
+"""Canonical order (and colour index) of the criteria in tables and plots."""
+
+LABELS = {
+    "kl": "KL",
+    "renyi": "Rényi (α=0.3)",
+    "fisher": "Fisher",
+    "bhattacharyya": "Bhattacharyya",
+    "wasserstein": "Wasserstein",
+    "eig": "EIG",
+    "random": "random",
+    "mi": "MI (belief)",
+    "mi_random": "random (belief)",
+}
+
+METRICS = ("pos_err_m", "rot_err_deg", "add_m", "adi_m", "decide_ms", "update_ms", "rot_nees")
+ICP_METRICS = ("icp_pos_err_m", "icp_rot_err_deg", "icp_adi_m")
+
+
+@dataclass
+class Results:
+    """Per-criterion error arrays, shape (runs, touches), NaN where a run did not finish.
+
+    Attributes:
+        criteria: criterion names in report order.
+        touches: (T,) touch counts 1..T present in the CSV.
+        runs: (R,) run indices present.
+        data: ``data[criterion][metric]`` -> (R, T) float array for every metric in
+            :data:`METRICS` and :data:`ICP_METRICS`.
+    """
+
+    criteria: list[str]
+    touches: np.ndarray
+    runs: np.ndarray
+    data: dict[str, dict[str, np.ndarray]]
+
+    def at(self, criterion: str, metric: str, touch: int) -> np.ndarray:
+        """(R,) values of ``metric`` at touch count ``touch`` (NaN for missing runs)."""
+        idx = np.searchsorted(self.touches, touch)
+        if idx >= len(self.touches) or self.touches[idx] != touch:
+            raise ValueError(f"touch {touch} not in results (touches 1..{self.touches[-1]})")
+        return self.data[criterion][metric][:, idx]
+
+
+def load_results(csv_path: str | Path) -> Results:
+    """Read ``results.csv`` into :class:`Results`; ValueError on a wrong header or no rows."""
+    path = Path(csv_path)
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
+            raise ValueError(f"{path}: header {reader.fieldnames} != expected {list(CSV_COLUMNS)}")
+        rows = list(reader)
+    if not rows:
+        raise ValueError(f"{path}: no data rows")
+    names = {r["criterion"] for r in rows}
+    criteria = [c for c in CRITERIA_ORDER if c in names] + sorted(names - set(CRITERIA_ORDER))
+    runs = np.array(sorted({int(r["run"]) for r in rows}))
+    touches = np.array(sorted({int(r["touch"]) for r in rows}))
+    shape = (len(runs), len(touches))
+    data = {c: {m: np.full(shape, np.nan) for m in METRICS + ICP_METRICS} for c in criteria}
+    run_idx = {int(r): i for i, r in enumerate(runs)}
+    touch_idx = {int(t): i for i, t in enumerate(touches)}
+    for r in rows:
+        cell = (run_idx[int(r["run"])], touch_idx[int(r["touch"])])
+        for m in METRICS + ICP_METRICS:
+            data[r["criterion"]][m][cell] = float(r[m])
+    return Results(criteria=criteria, touches=touches, runs=runs, data=data)
+
+
+def checkpoints(max_touch: int) -> list[int]:
+    """Checkpoints <= ``max_touch`` from :data:`CHECKPOINTS`, plus ``max_touch`` itself."""
+    pts = [c for c in CHECKPOINTS if c <= max_touch]
+    return pts if pts and pts[-1] == max_touch else [*pts, max_touch]
+
+
+def touches_to_reach(adi: np.ndarray, touches: np.ndarray, threshold: float) -> np.ndarray:
+    """(R,) first touch count with ADI < ``threshold`` per run; inf if never reached."""
+    below = adi < threshold
+    first = np.where(below.any(axis=1), touches[np.argmax(below, axis=1)], np.inf)
+    return first.astype(float)
+
+
+def pooled_icp(res: Results) -> dict[str, np.ndarray]:
+    """ICP baseline pooled over every episode of every criterion: metric -> (N, T)."""
+    return {m: np.concatenate([res.data[c][m] for c in res.criteria], axis=0) for m in ICP_METRICS}
