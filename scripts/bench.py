@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -32,6 +31,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
+
+from agents.harness import provenance  # noqa: E402
 
 SECTIONS = ("env", "tiqf", "agents", "table", "belief", "soak")
 
@@ -63,18 +64,8 @@ def _section(name: str) -> dict:
 
 
 def machine() -> dict:
-    """What the numbers ran on."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return {
-        "cpu": cpu,
-        "cpu_count": os.cpu_count(),
-        "platform": platform.platform(),
-        "python": platform.python_version(),
+    """What the numbers ran on (:func:`agents.harness.provenance.machine`), load and date."""
+    return provenance.machine() | {
         "load_average_1min_at_start": os.getloadavg()[0],
         "date": time.strftime("%Y-%m-%d"),
     }

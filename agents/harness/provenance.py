@@ -12,7 +12,6 @@ import inspect
 import os
 import platform
 import subprocess
-import sys
 from collections.abc import Iterable
 from dataclasses import asdict, fields
 from importlib import metadata
@@ -74,10 +73,18 @@ def git_revision(repo: Path | None = None) -> dict[str, str | bool | None]:
 
 
 def machine() -> dict:
+    """What the numbers ran on: CPU model, core count, platform, Python, ``MUJOCO_GL``."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
     return {
-        "platform": platform.platform(),
-        "python": sys.version.split()[0],
+        "cpu": cpu,
         "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
         "mujoco_gl": os.environ.get("MUJOCO_GL"),
     }
 

@@ -41,7 +41,12 @@ def check_frame_size(width: int, height: int) -> None:
 
 
 class Annotator:
-    """Draws a two-line text bar (status + colour legend) onto (H, W, 3) uint8 frames with PIL."""
+    """Draws a two-line text bar (status + colour legend) onto (H, W, 3) uint8 frames.
+
+    The bar is a black band at 150/255 opacity with white text, rasterized with PIL once per text
+    and width (a multiply-add mask), then blended into each frame with numpy: the text changes once
+    per touch, the frames ~25 times per touch.
+    """
 
     def __init__(self, height: int) -> None:
         from PIL import ImageFont
@@ -50,20 +55,39 @@ class Annotator:
         self.font = ImageFont.load_default(size=self.size)
         self.small = ImageFont.load_default(size=max(9, int(0.8 * self.size)))
         self.text = ""
+        self._cache: tuple | None = None  # (text, width, keep (B, W, 1), add (B, W, 3))
 
-    def __call__(self, frame: np.ndarray) -> np.ndarray:
+    def _bar(self, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """``keep`` (B, W, 1) and ``add`` (B, W, 3) float32: the bar's rows become
+        ``frame * keep + add`` (band, then text over it, each "over" composited)."""
         from PIL import Image, ImageDraw
 
+        if self._cache is not None and self._cache[:2] == (self.text, width):
+            return self._cache[2], self._cache[3]
+        bar = int(2.6 * self.size)
+        lines = (
+            (self.text, self.font, (8, 3), 255),
+            (LEGEND, self.small, (8, 4 + 1.3 * self.size), 220),
+        )
+        keep = np.full((bar, width, 1), 1.0 - 150.0 / 255.0, np.float32)  # the black band
+        add = np.zeros((bar, width, 3), np.float32)
+        for text, font, xy, grey in lines:
+            mask = Image.new("L", (width, bar), 0)
+            ImageDraw.Draw(mask).text(xy, text, font=font, fill=255)
+            m = np.asarray(mask, np.float32)[..., None] / 255.0  # text coverage
+            keep, add = keep * (1.0 - m), add * (1.0 - m) + grey * m
+        self._cache = (self.text, width, keep, add)
+        return keep, add
+
+    def __call__(self, frame: np.ndarray) -> np.ndarray:
         frame = np.asarray(frame)
         if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
             raise ValueError(f"frame must be (H, W, 3) uint8, got {frame.shape} {frame.dtype}")
-        img = Image.fromarray(frame)
-        draw = ImageDraw.Draw(img, "RGBA")
-        bar = int(2.6 * self.size)
-        draw.rectangle((0, 0, img.width, bar), fill=(0, 0, 0, 150))
-        draw.text((8, 3), self.text, font=self.font, fill=(255, 255, 255, 255))
-        draw.text((8, 4 + 1.3 * self.size), LEGEND, font=self.small, fill=(220, 220, 220, 255))
-        return np.asarray(img)
+        keep, add = self._bar(frame.shape[1])
+        out = frame.copy()
+        rows = min(len(keep), len(out))
+        out[:rows] = np.clip(out[:rows] * keep[:rows] + add[:rows] + 0.5, 0, 255).astype(np.uint8)
+        return out
 
 
 class _VideoHooks:
