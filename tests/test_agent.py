@@ -113,6 +113,7 @@ def test_candidate_origins_stay_outside_the_true_object_for_env_priors(env, mesh
         assert np.all(np.abs(rays[:, :3]) < 0.5)
 
 
+@pytest.mark.slow
 def test_info_gain_shrinks_the_posterior_more_than_random_touches():
     """Paired episodes (same true pose, prior, noise and agent seed) with a prior close enough
     (10 mm, 5°) for the lookahead's premise, hypothetical touches at the estimate ≈ real ones, to

@@ -40,6 +40,7 @@ def _loaded_after(statement: str) -> set[str]:
         ("import agents.config", {"mujoco", "envs", "dm_control"}),
     ],
 )
+@pytest.mark.slow
 def test_import_loads_only_what_its_side_may(statement, forbidden):
     assert forbidden.isdisjoint(_loaded_after(statement)), statement
 

@@ -65,6 +65,7 @@ def test_bad_arguments_raise():
         agent.act()
 
 
+@pytest.mark.slow
 def test_mi_needs_fewer_touches_to_1cm_than_random_on_fixed_seeds():
     """Statistical check on 6 paired runs of the real env (bunny, paper setup, 10 touches)."""
     settings = RolloutSettings(touches=10, candidates=200)

@@ -12,6 +12,8 @@ from test_env import OBS_KEYS, aimed_rays, assert_same, pose_matrix
 
 import envs  # noqa: F401  (registers TactilePose-v0)
 
+pytestmark = pytest.mark.slow
+
 COPIES = {"deepcopy": copy.deepcopy, "pickle": lambda e: pickle.loads(pickle.dumps(e))}
 
 

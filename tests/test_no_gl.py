@@ -8,6 +8,8 @@ import textwrap
 import pytest
 from _gl import require_gl
 
+pytestmark = pytest.mark.slow
+
 GL_LIBS = ("libEGL", "libGL", "libLLVM", "libOSMesa")
 
 CODE = textwrap.dedent(

@@ -59,6 +59,7 @@ def synthetic_csv(path, criteria=CRITERIA, runs=6, touches=30, final_adi=None, s
     return adi_all
 
 
+@pytest.mark.slow
 def test_report_writes_summary_and_plots(tmp_path):
     adi = synthetic_csv(tmp_path / "results.csv")
     res = write_report(tmp_path, diameter=DIAMETER)

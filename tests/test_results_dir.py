@@ -13,6 +13,8 @@ from agents.harness.backends import WorkerDied
 from agents.harness.batch import BatchConfig, run_batch, run_objects
 from agents.harness.rollout import CSV_COLUMNS, RolloutSettings
 
+pytestmark = pytest.mark.slow
+
 TINY = RolloutSettings(touches=5, candidates=40)
 TIMING = ("decide_ms", "update_ms")
 CONFIG = BatchConfig(criteria=("kl", "random"), runs=2, videos=0, backend="serial", settings=TINY)

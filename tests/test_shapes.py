@@ -125,6 +125,7 @@ def test_package_data_ships_every_generated_asset_file():
             assert path in shipped, path
 
 
+@pytest.mark.slow
 def test_make_shapes_rebuilds_the_prisms_identically(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(ROOT / "scripts"))  # make_shapes imports build_assets
     spec = importlib.util.spec_from_file_location("make_shapes", ROOT / "scripts/make_shapes.py")

@@ -12,6 +12,8 @@ from _gl import require_gl
 from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
 from agents.harness.video import Annotator, check_frame_size
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
