@@ -38,14 +38,17 @@ Speed without shortcuts: the physics is always ``mj_step``; chunking (``mj_step(
 C) only decides how many steps run per Python call. A chunk must end at or before the step at which
 any decision of the loop could change: the speed switch, the end of a phase, a frame time, or the
 first step at which a contact could exist. For the last one the probe uses the true geometry of the
-model: the *contact ball* about the object body's origin that holds every vertex of its collision
-hulls, grown by the tip radius and the geoms' margins. No contact can exist while the tip centre is
-outside it, so the approach runs in chunks until the setpoint (which the finger trails) is within
-``_GUARD`` of it and again once the finger is ``_GUARD`` past it, also inside the search region;
-in between the contacts are read after every step. The retract runs in chunks. The trajectory and
-every output are bit for bit those of plain single stepping (tested); the true geometry only
-changes the batching. (Where a blocked start begins is physics, not batching: MuJoCo's own
-collision test of the tip against the hulls, on a scratch ``MjData``.)
+model (``envs.ray_geometry.ConvexReach``): each collision hull bounded by its 26-DOP, pushed out by
+the tip radius and the margins, holds every tip centre that touches the hull, so the ray's travel
+intervals through those polytopes, each grown by ``_GUARD``, are the *windows* outside which no
+contact can exist. The approach runs in chunks until the setpoint (which the finger trails) reaches
+the next window and again once the finger is past it, also inside the search region; inside a
+window the contacts are read after every step. The retract runs in chunks once the finger is clear
+of every window at or below its travel. In the chunks MuJoCo's collision detection is switched off
+(``mjDSBL_CONTACT``): it would find nothing there, and it is a third of a step's cost. The
+trajectory and every output are bit for bit those of plain single stepping with collisions always
+on (tested); the true geometry only changes the batching. (Where a blocked start begins is physics,
+not batching: MuJoCo's own collision test of the tip against the hulls, on a scratch ``MjData``.)
 """
 
 from __future__ import annotations
@@ -58,11 +61,15 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from envs.ray_geometry import ConvexReach, ball_interval, collision_radius, merge
+
 _SETTLE_TOL = 1e-3  # m: the retract ends once the finger is back within 1 mm of travel 0
 # m: slack of the contact ball, for the finger's discrete-time deviation from its setpoint (it lags
 # behind it; the critically damped servo does not overshoot) and one step of travel at 1 m/s.
 _GUARD = 5e-3
 _ARRIVAL_STEP = 1e-3  # m: step of the backward search for the clear start of a blocked start
+_BEHIND = -0.02  # m: below the slide's lower limit (-0.01 m) minus _GUARD: the finger stays above
+_CONTACT_BIT = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,25 +122,6 @@ class TouchResult:
     steps: int
 
 
-def _ball_interval(
-    origin: np.ndarray, direction: np.ndarray, center: np.ndarray, radius: float
-) -> tuple[float, float] | None:
-    """Travel interval [s_in, s_out] (m, s_in clipped at 0) of the ray inside a ball; None if
-    the ray misses it, only grazes it, or the ball lies behind the origin.
-
-    ``origin``, ``center``: (3,) m; ``direction``: unit (3,); ``radius``: m (inf: all of space).
-    """
-    if math.isinf(radius):
-        return 0.0, math.inf
-    rel = origin - center
-    b = float(direction @ rel)
-    disc = b * b - (float(rel @ rel) - radius * radius)  # |o + s d - c|^2 = r^2, solved for s
-    if disc <= 0.0 or -b + math.sqrt(disc) <= 0.0:  # missed, or the ball lies behind the origin
-        return None
-    root = math.sqrt(disc)
-    return max(-b - root, 0.0), -b + root
-
-
 class Probe:
     """Runs touches in a compiled scene (see ``envs.scene``).
 
@@ -167,29 +155,14 @@ class Probe:
         self._object_body = name2id(model, obj.mjOBJ_BODY, "object")
         #: farthest point (m) of the object's collision geoms (hulls) from its body origin, with
         #: their margins; known from the object model alone (no pose).
-        self.hull_radius = self._hull_radius()
+        self.hull_radius = collision_radius(model, self._object_body)
         #: radius (m) of the contact ball about the object body's origin (batching only).
         tip_margin = float(model.geom_margin[self._tip])
         self.contact_radius = self.hull_radius + self.tip_radius + tip_margin
         self._scratch = mujoco.MjData(model)  # tip overlap tests of a blocked start
-
-    def _hull_radius(self) -> float:
-        """Farthest vertex (m) of the object's collision geoms from its body origin + margin."""
-        m, reach = self.model, 0.0
-        for g in np.flatnonzero(m.geom_bodyid == self._object_body):
-            if not (m.geom_contype[g] or m.geom_conaffinity[g]):
-                continue
-            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
-                mesh = m.geom_dataid[g]
-                start, count = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
-                rot = np.empty(9)
-                mujoco.mju_quat2Mat(rot, m.geom_quat[g])
-                verts = m.mesh_vert[start : start + count] @ rot.reshape(3, 3).T + m.geom_pos[g]
-                extent = float(np.linalg.norm(verts, axis=1).max())
-            else:  # any other primitive: MuJoCo's bounding sphere of the geom
-                extent = float(np.linalg.norm(m.geom_pos[g]) + m.geom_rbound[g])
-            reach = max(reach, extent + float(m.geom_margin[g]))
-        return reach
+        self._reach = ConvexReach(model, self._object_body, self.tip_radius + tip_margin)
+        #: switch collisions off in steps where no contact can exist (tests compare with False)
+        self.skip_free_collisions = True
 
     def set_search_region(self, center: np.ndarray, radius: float) -> None:
         """The ball the robot knows holds the object: ``center`` (3,) world m, ``radius`` m.
@@ -275,33 +248,64 @@ class Probe:
         touch (the chunks stop there), e.g. to render a video frame; it must not change the physics.
         Raises RuntimeError if MuJoCo raised a warning (unstable or overfull simulation)."""
         model, data, s = self.model, self.data, self.settings
-        back, (s_in, s_end), (c_in, c_out) = self._place(origin, direction)
+        back, search, windows = self._place(origin, direction)
         dt, limit = float(model.opt.timestep), self.travel_limit
         # Far more steps than any touch needs (approach at probe_speed, retract, settling).
         budget = int(4.0 * limit * (1 / s.probe_speed + 1 / s.approach_speed) / dt) + 1000
-        next_frame = 0.0 if on_frame is not None else math.inf
-        steps, peak, point, normal = 0, 0.0, None, None
-        qpos, act, ctrl = data.qpos, data.act, data.ctrl
+        state = {"steps": 0, "next_frame": 0.0 if on_frame is not None else math.inf}
 
-        def advance(n: int) -> None:
-            nonlocal next_frame, steps
+        def advance(n: int, collide: bool) -> None:
             if on_frame is not None:
-                if data.time >= next_frame - 1e-9:
+                if data.time >= state["next_frame"] - 1e-9:
                     on_frame()
-                    next_frame += frame_dt
-                n = min(n, max(1, int((next_frame - data.time) / dt + 1e-6)))
+                    state["next_frame"] += frame_dt
+                n = min(n, max(1, int((state["next_frame"] - data.time) / dt + 1e-6)))
+            self._set_collisions(collide)
             mujoco.mj_step(model, data, n)
-            steps += n
-            if steps > budget:
+            state["steps"] += n
+            if state["steps"] > budget:
                 raise RuntimeError(
                     f"touch did not finish in {budget} steps; MuJoCo warnings: {_warnings(data)}"
                 )
 
-        # Approach. The decisions (speed, end) depend on the setpoint act[0] only, and a chunk
-        # ends at or before the step at which the setpoint crosses the next threshold, so every
-        # step gets the ctrl of single stepping.
+        try:
+            peak, point, normal = self._approach(advance, search, windows)
+            travel = float(data.qpos[0]) - back if back else float(data.qpos[0])  # from the origin
+            self._retract(advance, windows)
+        finally:
+            self._set_collisions(True)
+        if on_frame is not None:
+            on_frame()
+        if data.warning.number.any():  # e.g. unstable: MuJoCo reset the data and went on
+            raise RuntimeError(f"MuJoCo warning during a touch: {_warnings(data)}")
+
+        contact = peak >= s.force_threshold
+        point, normal = (point, normal) if contact else (np.full(3, np.nan),) * 2
+        return TouchResult(contact, point, normal, float(peak), travel, float(data.time),
+                           state["steps"])  # fmt: skip
+
+    def _set_collisions(self, on: bool) -> None:
+        """Switch MuJoCo's collision detection (``mjDSBL_CONTACT``) on or off; off only where
+        the reach windows show that it would find no contact (it then changes nothing)."""
+        flags = self.model.opt.disableflags
+        off = flags & _CONTACT_BIT
+        if on and off:
+            self.model.opt.disableflags = flags & ~_CONTACT_BIT
+        elif not on and not off and self.skip_free_collisions:
+            self.model.opt.disableflags = flags | _CONTACT_BIT
+
+    def _approach(self, advance, search, windows) -> tuple[float, object, object]:
+        """Approach phase of :meth:`touch`: (peak force N, point (3,) | None, normal (3,) | None).
+
+        The decisions (speed, end) depend on the setpoint act[0] only, and a chunk ends at or
+        before the step at which the setpoint crosses the next threshold, so every step gets the
+        ctrl of single stepping."""
+        data, s, limit = self.data, self.settings, self.travel_limit
+        dt = float(self.model.opt.timestep)
+        (s_in, s_end), qpos, act, ctrl = search, data.qpos, data.act, data.ctrl
+        peak, point, normal, k = 0.0, None, None, 0
         while True:
-            if data.ncon:  # MuJoCo's contacts of the tip with the hulls
+            if data.ncon:  # MuJoCo's contacts (the tip's are read)
                 force, best = self._contact_force()
                 if force > peak:
                     peak = force
@@ -314,40 +318,43 @@ class Probe:
                 if qpos[0] >= limit - _SETTLE_TOL:
                     break
                 ctrl[0] = 0.0
-                advance(1)
+                advance(1, True)
                 continue
             speed = s.probe_speed if act[0] >= s_in else s.approach_speed
             ctrl[0] = speed
-            # The finger (behind its setpoint) can touch only while inside the contact ball.
-            if c_in - _GUARD <= act[0] and qpos[0] <= c_out + _GUARD:
-                advance(1)  # contact possible: read the contacts after every step
+            while k < len(windows) and qpos[0] > windows[k][1]:
+                k += 1  # the finger (behind its setpoint) is past that window
+            if k < len(windows) and windows[k][0] <= act[0]:
+                advance(1, True)  # contact possible: read the contacts after every step
                 continue
             # No contact can exist before the setpoint reaches the next threshold.
-            ahead = [b for b in (s_in, c_in - _GUARD, s_end, limit) if b > act[0]]
-            advance(max(int((min(ahead) - act[0]) / (speed * dt)), 1))
-        travel = float(qpos[0]) - back if back else float(qpos[0])  # from the ray origin
+            nxt = windows[k][0] if k < len(windows) else math.inf
+            ahead = [b for b in (s_in, nxt, s_end, limit) if b > act[0]]
+            advance(max(int((min(ahead) - act[0]) / (speed * dt)), 1), False)
+        return peak, point, normal
 
-        # Retract.
-        ctrl[0] = -s.approach_speed
+    def _retract(self, advance, windows) -> None:
+        """Retract phase of :meth:`touch`: the setpoint back to 0, the finger within
+        ``_SETTLE_TOL`` of it. Collisions stay on until the finger is clear of every window at
+        or below its travel (it only moves back)."""
+        data, speed = self.data, self.settings.approach_speed
+        dt = float(self.model.opt.timestep)
+        qpos, act = data.qpos, data.act
+        data.ctrl[0] = -speed
         while act[0] > 0.0 or qpos[0] > _SETTLE_TOL:
-            n = int(act[0] / (s.approach_speed * dt)) if act[0] > 0.0 else 1
-            advance(max(n, 1))
-        if on_frame is not None:
-            on_frame()
-        if data.warning.number.any():  # e.g. unstable: MuJoCo reset the data and went on
-            raise RuntimeError(f"MuJoCo warning during a touch: {_warnings(data)}")
-
-        contact = peak >= s.force_threshold
-        point, normal = (point, normal) if contact else (np.full(3, np.nan),) * 2
-        return TouchResult(contact, point, normal, float(peak), travel, float(data.time), steps)
+            n = max(int(act[0] / (speed * dt)) if act[0] > 0.0 else 1, 1)
+            if any(lo <= qpos[0] and hi >= _BEHIND for lo, hi in windows):
+                advance(1, True)
+            else:
+                advance(n, False)
 
     def _place(
         self, origin: np.ndarray, direction: np.ndarray
-    ) -> tuple[float, tuple[float, float], tuple[float, float]]:
+    ) -> tuple[float, tuple[float, float], list[tuple[float, float]]]:
         """Reset the data and place the base for a touch along the unit ``direction``: at
         ``origin``, or ``back`` m behind it for a blocked start. Returns ``back`` and, in travel
         from the base (m), the setpoint interval of the search region ``(s_in, s_end)`` and the
-        tip centre's interval in the contact ball ``(c_in, c_out)``."""
+        windows of tip-centre travel where a contact is possible (``_GUARD`` included)."""
         back = self.start_offset(origin, direction)
         if back:  # blocked start: the base goes where the finger can be
             origin = origin - back * direction
@@ -356,15 +363,16 @@ class Probe:
         mujoco.mju_quatZ2Vec(self.data.mocap_quat[self._mocap], direction)
         # What the robot knows: the search region (setpoint travel where it is slow, and where it
         # ends: once the finger, lagging by _lag, has left the region; 0 if the ray misses it).
-        search = _ball_interval(
+        search = ball_interval(
             origin, direction, self._search_center,
             self._search_radius + self.tip_radius + self.settings.standoff,
         )  # fmt: skip
         s_in, s_end = (search[0], search[1] + self._lag) if search else (0.0, 0.0)
-        # Batching only: travel of the tip centre inside the contact ball (none: inf, inf).
+        # Batching only: where the tip centre can touch a hull (true geometry).
         center = self.model.body_pos[self._object_body]
-        ball = _ball_interval(origin, direction, center, self.contact_radius)
-        return back, (s_in, s_end), ball if ball else (math.inf, math.inf)
+        if ball_interval(origin, direction, center, self.contact_radius) is None:
+            return back, (s_in, s_end), []
+        return back, (s_in, s_end), merge(self._reach.intervals(origin, direction), _GUARD)
 
 
 def _warnings(data: mujoco.MjData) -> str:

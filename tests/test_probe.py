@@ -312,3 +312,27 @@ def test_blocked_start_meets_the_face_behind_the_origin(box_probe, origin, direc
     slow = probe.touch(origin, direction, lambda: None, model.opt.timestep)
     for field in dataclasses.fields(res):
         assert np.array_equal(getattr(res, field.name), getattr(slow, field.name)), field.name
+
+
+@pytest.mark.parametrize("name", ["bunny", "bracket"])
+def test_switching_collisions_off_where_no_contact_can_exist_changes_nothing(name):
+    """Collision detection is switched off in the steps where the reach windows (k-DOPs of the
+    hulls pushed out by the tip radius) rule a contact out; with it always on, every touch of the
+    env's own ray kinds (into the object, past it, blocked starts) is the same, bit for bit."""
+    asset = resolve_object(name)
+    fast, model, _, _ = make_probe(asset, center=(0.01, -0.02, 0.01), slack=0.1)
+    exact = Probe(model, mujoco.MjData(model), fast.settings)
+    exact.set_search_region(*fast.search_region)
+    exact.skip_free_collisions = False
+    rng = np.random.default_rng(3)
+    contacts = 0
+    for i in range(60):
+        direction = unit(rng.normal(size=3))
+        scale = 0.02 if i % 6 == 0 else 0.3  # some origins inside the object: blocked starts
+        origin = -scale * direction + np.cross(direction, rng.uniform(-0.06, 0.06, 3))
+        a, b = fast.touch(origin, direction), exact.touch(origin, direction)
+        for field in dataclasses.fields(a):
+            assert np.array_equal(getattr(a, field.name), getattr(b, field.name), equal_nan=True)
+        contacts += a.contact
+        assert model.opt.disableflags == 0  # switched back on after every touch
+    assert 20 < contacts < 60
