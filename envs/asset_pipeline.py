@@ -11,8 +11,9 @@ Pipeline, every step deterministic for a given input and ``seed``:
 4. decimate (fast-simplification, fixed aggression) into the reference surface (the "true
    surface", ``env.unwrapped.object_mesh``) and a coarser visual mesh;
 5. convex-decompose the reference with CoACD (MuJoCo collides meshes as convex hulls),
-   measure how far probe-like contacts on the hulls lie from the reference, and write
-   ``reference.obj``, ``visual.obj``, ``collision_NNN.obj`` and ``meta.json``.
+   measure how far probe-like contacts on the hulls lie from the reference
+   (``envs.asset_stats``), and write ``reference.obj``, ``visual.obj``, ``collision_NNN.obj``,
+   their MJCF model ``object.xml`` (``envs.object_mjcf``) and ``meta.json``.
 """
 
 from __future__ import annotations
@@ -33,9 +34,11 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 import trimesh
-from scipy.spatial.distance import pdist
 
-from envs.objects import load_mesh
+from envs.actions import WORKSPACE_HALF
+from envs.asset_stats import diameter, surface_distance_stats
+from envs.mesh_io import load_mesh
+from envs.object_mjcf import MJCF_FILE, object_mjcf
 
 logger = logging.getLogger(__name__)
 
@@ -43,8 +46,6 @@ PIPELINE_VERSION = 1  #: bumped when the output changes (part of the cache key)
 #: Longest bounding-box side of the original Stanford bunny scan (m); the bundled bunny is
 #: built with this ``target_size`` and the other defaults of ``build_object_assets``.
 BUNNY_SIZE = 0.156
-#: The workspace is the cube [-WORKSPACE_HALF, WORKSPACE_HALF]^3 (m), the env's action bounds.
-WORKSPACE_HALF = 0.5
 #: Free space kept between the object's bounding sphere and the workspace faces (m).
 WORKSPACE_MARGIN = 0.1
 #: Terms of the Stanford bunny scan, recorded in its meta.json.
@@ -57,8 +58,6 @@ DECIMATION_AGGRESSION = 3
 DIGITS = 6
 #: Smallest hull volume kept (m^3, 0.1 mm^3); CoACD can return flat slivers.
 MIN_HULL_VOLUME = 1e-10
-#: Probe-like rays cast for the contact-to-surface statistics.
-STATS_RAYS = 20000
 
 
 def bunny_source_path() -> pathlib.Path:
@@ -197,68 +196,6 @@ def convex_decompose(
     return hulls
 
 
-def _summary(d: np.ndarray) -> dict:
-    """Median / p90 / max / mean of distances ``d`` (n,) in m, and their count."""
-    return {
-        "median": float(np.median(d)),
-        "p90": float(np.percentile(d, 90)),
-        "max": float(d.max()),
-        "mean": float(d.mean()),
-        "n": int(d.size),
-    }
-
-
-def surface_distance_stats(
-    reference: trimesh.Trimesh,
-    hulls: list[trimesh.Trimesh],
-    rng: np.random.Generator,
-    n_rays: int = STATS_RAYS,
-) -> dict:
-    """How far simulated contacts (first hits on the hull union) lie from the reference (m).
-
-    Probe-like rays: target p_i sampled uniformly (by area) on the reference, origin
-    p_i + R u_i with u_i uniform on the hemisphere around the outward normal and R = the
-    reference's diameter, direction -u_i. The first hit on the concatenated hulls is the
-    first hit on their union's outer surface (what MuJoCo's hull collision touches).
-
-    Returns ``contact_to_reference`` (distance from each hull hit to the closest reference
-    point), ``along_ray`` (|hull hit depth - reference hit depth| for rays hitting both;
-    large for grazing rays), ``contact_inside_fraction`` (hull hits inside the reference)
-    and ``miss_fraction`` (rays hitting the reference but missing the hulls).
-    """
-    union = trimesh.util.concatenate(hulls)
-    radius = _diameter(reference)  # R, m
-    target, face = trimesh.sample.sample_surface(reference, n_rays, seed=rng)  # p_i (n, 3)
-    normal = reference.face_normals[face]  # n_i (n, 3)
-    u = rng.normal(size=(n_rays, 3))
-    u /= np.linalg.norm(u, axis=1, keepdims=True)  # uniform on the sphere
-    u *= np.where(np.einsum("ij,ij->i", u, normal) < 0.0, -1.0, 1.0)[:, None]  # u_i·n_i >= 0
-    origin, direction = target + radius * u, -u  # o_i = p_i + R u_i, d_i = -u_i
-
-    def depth(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
-        loc, ray, _ = mesh.ray.intersects_location(origin, direction, multiple_hits=False)
-        s = np.full(n_rays, np.nan)  # hit distance along each ray (m), NaN = miss
-        s[ray] = np.einsum("ij,ij->i", loc - origin[ray], direction[ray])
-        return s, loc
-
-    s_hull, hits = depth(union)
-    s_ref, _ = depth(reference)
-    _, to_ref, _ = reference.nearest.on_surface(hits)
-    both = np.isfinite(s_hull) & np.isfinite(s_ref)
-    return {
-        "rays": n_rays,
-        "contact_to_reference": _summary(to_ref),
-        "along_ray": _summary(np.abs(s_hull - s_ref)[both]),
-        "contact_inside_fraction": float(np.mean(reference.contains(hits))),
-        "miss_fraction": float(np.mean(np.isfinite(s_ref) & ~np.isfinite(s_hull))),
-    }
-
-
-def _diameter(mesh: trimesh.Trimesh) -> float:
-    """Largest distance between two surface points (m), over the convex-hull vertices."""
-    return float(pdist(mesh.convex_hull.vertices).max())
-
-
 def _write_obj(mesh: trimesh.Trimesh, path: pathlib.Path) -> None:
     """Plain OBJ (vertices + faces, 1 µm digits), byte-identical for identical meshes."""
     text = trimesh.exchange.obj.export_obj(
@@ -289,7 +226,8 @@ def build_object_assets(
     source_label: str | None = None,
     licence: str | None = None,
 ) -> pathlib.Path:
-    """Build ``out_dir/name/`` (reference.obj, visual.obj, collision_NNN.obj, meta.json).
+    """Build ``out_dir/name/`` (reference.obj, visual.obj, collision_NNN.obj, object.xml,
+    meta.json).
 
     Args:
         source: mesh file (OBJ/STL/PLY/OFF, units m unless ``target_size``) or a Trimesh.
@@ -314,82 +252,106 @@ def build_object_assets(
         raise ValueError(f"name={name!r}: expected a plain directory name like 'bunny'")
     step = progress or (lambda _stage: None)
     step("load")
-    if isinstance(source, trimesh.Trimesh):
-        mesh, label, sha = source, "<trimesh.Trimesh>", None
-    else:
-        path = pathlib.Path(source).expanduser()
-        mesh = load_mesh(path)
-        sha = hashlib.sha256(path.read_bytes()).hexdigest()
-        bunny = path == bunny_source_path()
-        label = "pymeshfix:examples/StanfordBunny.ply" if bunny else str(path)
-        licence = BUNNY_LICENCE if bunny and licence is None else licence
+    mesh, label, sha, licence = _load_source(source, licence)
     label = label if source_label is None else source_label
+    params = {
+        "target_size": target_size,
+        "visual_faces": visual_faces,
+        "reference_faces": reference_faces,
+        "decimation_aggression": DECIMATION_AGGRESSION,
+        "coacd_threshold": coacd_threshold,
+        "max_hulls": max_hulls,
+        "max_hull_vertices": max_hull_vertices,
+        "seed": seed,
+    }
     try:
-        step("repair")
-        closed = bool(mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0.0)
-        solid = mesh.copy() if closed else repair_watertight(mesh)
-        step("normalize")
-        solid, scale = normalize(solid, target_size)
-        step("decimate")
-        reference = decimate(solid, reference_faces)
-        visual = decimate(solid, visual_faces)
-        step("coacd")
-        t0 = time.perf_counter()
-        hulls = convex_decompose(
-            reference,
-            threshold=coacd_threshold,
-            max_hulls=max_hulls,
-            max_hull_vertices=max_hull_vertices,
-            seed=seed,
-        )
-        logger.info("%s: %d hulls in %.1f s", name, len(hulls), time.perf_counter() - t0)
-        step("stats")
-        stats = surface_distance_stats(reference, hulls, np.random.default_rng(seed))
+        closed, scale, reference, visual, hulls, stats = _shapes(mesh, params, step, name)
     except ValueError as err:
         raise ValueError(f"{label}: {err}") from err
     step("write")
-    collision_files = [f"collision_{i:03d}.obj" for i in range(len(hulls))]
-    meta = {
+    source_meta = {"path": label, "sha256": sha, "faces": len(mesh.faces), "repaired": not closed}
+    source_meta |= {} if licence is None else {"licence": licence}
+    meta = _meta(name, source_meta, scale, reference, visual, hulls, stats, params)
+    out = pathlib.Path(out_dir).expanduser().resolve() / name
+    return _write(out, meta, reference, visual, hulls)
+
+
+def _load_source(source, licence: str | None) -> tuple[trimesh.Trimesh, str, str | None, object]:
+    """(mesh, label, sha256 of the file or None, licence) of a mesh file or Trimesh."""
+    if isinstance(source, trimesh.Trimesh):
+        return source, "<trimesh.Trimesh>", None, licence
+    path = pathlib.Path(source).expanduser()
+    mesh = load_mesh(path)
+    sha = hashlib.sha256(path.read_bytes()).hexdigest()
+    bunny = path == bunny_source_path()
+    label = "pymeshfix:examples/StanfordBunny.ply" if bunny else str(path)
+    return mesh, label, sha, BUNNY_LICENCE if bunny and licence is None else licence
+
+
+def _shapes(mesh: trimesh.Trimesh, params: dict, step: Callable[[str], None], name: str) -> tuple:
+    """(closed, scale, reference, visual, hulls, stats): the pipeline's stages 2-5 on ``mesh``
+    with the ``params`` of ``meta.json``."""
+    step("repair")
+    closed = bool(mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0.0)
+    solid = mesh.copy() if closed else repair_watertight(mesh)
+    step("normalize")
+    solid, scale = normalize(solid, params["target_size"])
+    step("decimate")
+    reference = decimate(solid, params["reference_faces"])
+    visual = decimate(solid, params["visual_faces"])
+    step("coacd")
+    t0 = time.perf_counter()
+    hulls = convex_decompose(
+        reference,
+        threshold=params["coacd_threshold"],
+        max_hulls=params["max_hulls"],
+        max_hull_vertices=params["max_hull_vertices"],
+        seed=params["seed"],
+    )
+    logger.info("%s: %d hulls in %.1f s", name, len(hulls), time.perf_counter() - t0)
+    step("stats")
+    stats = surface_distance_stats(reference, hulls, np.random.default_rng(params["seed"]))
+    return closed, scale, reference, visual, hulls, stats
+
+
+def _meta(name, source_meta, scale, reference, visual, hulls, stats, params) -> dict:
+    """The contents of ``meta.json``."""
+    return {
         "name": name,
         "format_version": 1,
         "pipeline_version": PIPELINE_VERSION,
         "units": "m",
         "frame": {"origin": "volume centroid of the repaired, scaled mesh", "up": "+z"},
-        "source": {"path": label, "sha256": sha, "faces": len(mesh.faces), "repaired": not closed}
-        | ({} if licence is None else {"licence": licence}),
+        "source": source_meta,
         "scale_factor": scale,
         "extents": reference.extents.tolist(),
         "bounds": reference.bounds.tolist(),
-        "diameter": _diameter(reference),
+        "diameter": diameter(reference),
         "volume": float(reference.volume),
         "reference_file": "reference.obj",
         "reference_faces": len(reference.faces),
         "visual_file": "visual.obj",
         "visual_faces": len(visual.faces),
-        "collision_files": collision_files,
+        "collision_files": [f"collision_{i:03d}.obj" for i in range(len(hulls))],
         "hull_count": len(hulls),
         "hull_vertices_max": max(len(h.vertices) for h in hulls),
         "surface_distance": stats,
-        "params": {
-            "target_size": target_size,
-            "visual_faces": visual_faces,
-            "reference_faces": reference_faces,
-            "decimation_aggression": DECIMATION_AGGRESSION,
-            "coacd_threshold": coacd_threshold,
-            "max_hulls": max_hulls,
-            "max_hull_vertices": max_hull_vertices,
-            "seed": seed,
-        },
+        "params": params,
         "versions": _versions(),
     }
-    out = pathlib.Path(out_dir).expanduser().resolve() / name
+
+
+def _write(out: pathlib.Path, meta: dict, reference, visual, hulls) -> pathlib.Path:
+    """Write the meshes, ``object.xml`` and ``meta.json`` into ``out``, replacing it atomically."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    staging = pathlib.Path(tempfile.mkdtemp(prefix=f".{name}.", dir=out.parent))
+    staging = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         _write_obj(reference, staging / meta["reference_file"])
         _write_obj(visual, staging / meta["visual_file"])
-        for hull, fname in zip(hulls, collision_files, strict=True):
+        for hull, fname in zip(hulls, meta["collision_files"], strict=True):
             _write_obj(hull, staging / fname)
+        mjcf = object_mjcf(meta["visual_file"], meta["collision_files"])
+        (staging / MJCF_FILE).write_text(mjcf)
         (staging / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
         if out.exists():
             shutil.rmtree(out)

@@ -23,7 +23,10 @@ from __future__ import annotations
 import math
 import numbers
 
+import numpy as np
+
 from envs.actions import WORKSPACE_HALF
+from envs.scene import CAMERAS
 
 MAX_NOISE_STD = 0.1  # m
 MAX_ROTATION_RANGE_DEG = 180.0
@@ -87,3 +90,15 @@ def check_geometry(r_obj: float, tip_radius: float, standoff: float, translation
         "prior_translation_range", translation, 0.0, room / (1.0 + math.sqrt(3.0)), False,
         " m (the search region about the prior must stay inside the workspace)",
     )  # fmt: skip
+
+
+def check_rendering(render_mode, width, height, camera) -> None:
+    """ValueError naming the keyword unless ``render_mode`` is None or ``"rgb_array"``, ``width``
+    and ``height`` are integers in 1..8192 (pixels) and ``camera`` is one of the scene's."""
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
+    for name, value in (("width", width), ("height", height)):
+        if not (isinstance(value, int | np.integer) and 0 < value <= 8192):
+            raise ValueError(f"{name}={value!r}: expected an integer number of pixels in 1..8192")
+    if camera not in CAMERAS:
+        raise ValueError(f"camera={camera!r}: expected one of {CAMERAS}")

@@ -1,9 +1,10 @@
 """Object assets: find, build (once, cached) and load the meshes of the object to touch.
 
 An asset directory (written by :func:`envs.asset_pipeline.build_object_assets`) holds
-``meta.json``, ``reference.obj`` (watertight reference surface), ``visual.obj`` and
-``collision_NNN.obj`` (convex hulls). All meshes are in the object frame: metres, origin at
-the volume centroid, +z up. ``resolve_object`` accepts
+``meta.json``, ``reference.obj`` (watertight reference surface), ``visual.obj``,
+``collision_NNN.obj`` (convex hulls) and ``object.xml`` (their MJCF model,
+``envs.object_mjcf``). All meshes are in the object frame: metres, origin at the volume centroid,
++z up. ``resolve_object`` accepts
 
 - a bundled name (a directory of :data:`assets.ASSETS_DIR`, e.g. ``"bunny"``),
 - a path to an asset directory,
@@ -21,37 +22,14 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 
-import numpy as np
 import trimesh
 
 from assets import ASSETS_DIR
+from envs.asset_pipeline import PIPELINE_VERSION, build_object_assets
+from envs.mesh_io import MESH_SUFFIXES, load_mesh
+from envs.object_mjcf import MJCF_FILE
 
 META_FILE = "meta.json"
-#: Mesh file types accepted as sources (all read by trimesh).
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off")
-
-
-def load_mesh(path: str | os.PathLike) -> trimesh.Trimesh:
-    """Read one triangle mesh file (OBJ/STL/PLY/OFF; a multi-part file is merged).
-
-    Raises ValueError naming ``path`` if it is missing, of another type, unreadable, has no
-    faces or has non-finite vertices.
-    """
-    path = pathlib.Path(path).expanduser()
-    expected = f"expected a triangle mesh file ({'/'.join(s[1:].upper() for s in MESH_SUFFIXES)})"
-    if not path.is_file():
-        raise ValueError(f"mesh file {str(path)!r} does not exist; {expected}")
-    if path.suffix.lower() not in MESH_SUFFIXES:
-        raise ValueError(f"mesh file {str(path)!r} has suffix {path.suffix!r}; {expected}")
-    try:
-        mesh = trimesh.load(path, force="mesh", process=True)
-    except Exception as err:  # trimesh raises many types for corrupt files
-        raise ValueError(f"could not read mesh file {str(path)!r} ({err}); {expected}") from err
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise ValueError(f"mesh file {str(path)!r} contains no triangles; {expected}")
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise ValueError(f"mesh file {str(path)!r} has non-finite vertex coordinates; {expected}")
-    return mesh
 
 
 @dataclass(frozen=True)
@@ -66,6 +44,9 @@ class ObjectAsset:
         collision_mesh_paths: convex hull OBJs (CoACD parts) for MuJoCo collision.
         meta: contents of ``meta.json`` (hull_count, scale_factor, diameter (m), extents (m),
             bounds (m), source, params, surface_distance stats (m), ...).
+        mjcf_path: the asset's ``object.xml``; None (a directory written before the pipeline
+            wrote one, or an asset made by hand): the scene writes the same model from the
+            mesh paths (``envs.object_mjcf.object_mjcf``).
     """
 
     name: str
@@ -74,6 +55,7 @@ class ObjectAsset:
     visual_mesh_path: pathlib.Path
     collision_mesh_paths: tuple[pathlib.Path, ...]
     meta: dict
+    mjcf_path: pathlib.Path | None = None
 
     @property
     def diameter(self) -> float:
@@ -125,13 +107,12 @@ def load_asset_dir(directory: str | os.PathLike) -> ObjectAsset:
         visual_mesh_path=visual_path,
         collision_mesh_paths=collision_paths,
         meta=meta,
+        mjcf_path=directory / MJCF_FILE if (directory / MJCF_FILE).is_file() else None,
     )
 
 
 def _build_cached(mesh_path: pathlib.Path) -> pathlib.Path:
     """Asset directory for a mesh file, built once per content (+ pipeline version)."""
-    from envs.asset_pipeline import PIPELINE_VERSION, build_object_assets
-
     load_mesh(mesh_path)  # fail fast, naming the path, before hashing or building
     digest = hashlib.sha256(f"pipeline-v{PIPELINE_VERSION}\n".encode())
     digest.update(mesh_path.read_bytes())

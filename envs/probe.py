@@ -5,7 +5,7 @@ move depends only on what the robot knows: the ray and the *search region*, a ba
 holds the object (``set_search_region``; the env passes a ball about the prior position), grown by
 the tip radius and ``standoff``. Never on the object's true pose:
 
-1. the base (mocap body ``probe_base``) is placed at the ray origin, its +z along the ray, the
+1. the base (the mocap body ``probe/``) is placed at the ray origin, its +z along the ray, the
    finger at rest at travel 0;
 2. approach: the drive's setpoint advances at ``approach_speed`` outside the search region and at
    ``probe_speed`` inside it (the standoff lets the finger settle to ``probe_speed`` before it can
@@ -61,6 +61,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from envs.physics import ScenePhysics
 from envs.ray_geometry import ConvexReach, ball_interval, collision_radius, merge
 
 _SETTLE_TOL = 1e-3  # m: the retract ends once the finger is back within 1 mm of travel 0
@@ -135,11 +136,10 @@ class Probe:
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, settings: ProbeSettings):
         self.model, self.data, self.settings = model, data, settings
-        name2id, obj = mujoco.mj_name2id, mujoco.mjtObj
-        self._mocap = model.body_mocapid[name2id(model, obj.mjOBJ_BODY, "probe_base")]
-        self._tip = name2id(model, obj.mjOBJ_GEOM, "probe_tip")
+        self.physics = ScenePhysics(model, data)
+        self._mocap, self._tip = self.physics.base_mocap, self.physics.tip_geom
         self.tip_radius = float(model.geom_size[self._tip, 0])
-        actuator = name2id(model, obj.mjOBJ_ACTUATOR, "probe_drive")
+        actuator = self.physics.drive
         self.travel_limit = float(model.actuator_actrange[actuator, 1])
         max_speed = float(model.actuator_ctrlrange[actuator, 1])
         for name in ("probe_speed", "approach_speed"):
@@ -149,10 +149,9 @@ class Probe:
         # Steady-state lag of the finger behind the setpoint at probe_speed (m): kv v / kp.
         kp, kv = model.actuator_gainprm[actuator, 0], -model.actuator_biasprm[actuator, 2]
         self._lag = float(kv / kp * settings.probe_speed)
-        self._force6 = np.zeros(6)
         self._search_center = np.zeros(3)
         self._search_radius = math.inf
-        self._object_body = name2id(model, obj.mjOBJ_BODY, "object")
+        self._object_body = self.physics.object_body
         #: farthest point (m) of the object's collision geoms (hulls) from its body origin, with
         #: their margins; known from the object model alone (no pose).
         self.hull_radius = collision_radius(model, self._object_body)
@@ -160,9 +159,10 @@ class Probe:
         tip_margin = float(model.geom_margin[self._tip])
         self.contact_radius = self.hull_radius + self.tip_radius + tip_margin
         self._scratch = mujoco.MjData(model)  # tip overlap tests of a blocked start
-        self._reach = ConvexReach(model, self._object_body, self.tip_radius + tip_margin)
-        #: switch collisions off in steps where no contact can exist (tests compare with False)
-        self.skip_free_collisions = True
+        self._reach = _static_reach(model, self.physics.finger_body, self.tip_radius + tip_margin)
+        #: switch collisions off in steps where no contact can exist (tests compare with False);
+        #: only where every collision geom but the tip's is static (the windows know them all)
+        self.skip_free_collisions = self._reach is not None
 
     def set_search_region(self, center: np.ndarray, radius: float) -> None:
         """The ball the robot knows holds the object: ``center`` (3,) world m, ``radius`` m.
@@ -182,17 +182,6 @@ class Probe:
     def search_region(self) -> tuple[np.ndarray, float]:
         """(centre (3,) world m, radius m) as last set (radius inf: all of space)."""
         return self._search_center.copy(), self._search_radius
-
-    def _contact_force(self) -> tuple[float, int]:
-        """Summed normal force (N) of the tip's contacts and the index of the largest one."""
-        total, best, best_force = 0.0, -1, -1.0
-        for i in range(self.data.ncon):
-            mujoco.mj_contactForce(self.model, self.data, i, self._force6)
-            force = self._force6[0]
-            total += force
-            if force > best_force:
-                best, best_force = i, force
-        return total, best
 
     def _surface_point(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Object surface point (3,) and outward normal (3,) of contact ``i``."""
@@ -270,7 +259,7 @@ class Probe:
 
         try:
             peak, point, normal = self._approach(advance, search, windows)
-            travel = float(data.qpos[0]) - back if back else float(data.qpos[0])  # from the origin
+            travel = self.physics.travel() - back if back else self.physics.travel()  # from origin
             self._retract(advance, windows)
         finally:
             self._set_collisions(True)
@@ -302,11 +291,12 @@ class Probe:
         ctrl of single stepping."""
         data, s, limit = self.data, self.settings, self.travel_limit
         dt = float(self.model.opt.timestep)
-        (s_in, s_end), qpos, act, ctrl = search, data.qpos, data.act, data.ctrl
+        ph = self.physics
+        (s_in, s_end), qpos, act, ctrl = search, ph.qpos, ph.act, ph.ctrl
         peak, point, normal, k = 0.0, None, None, 0
         while True:
-            if data.ncon:  # MuJoCo's contacts (the tip's are read)
-                force, best = self._contact_force()
+            if data.ncon:  # MuJoCo's contacts: the tip's are read
+                force, best = self.physics.touch_force()
                 if force > peak:
                     peak = force
                     point, normal = self._surface_point(best)
@@ -337,10 +327,10 @@ class Probe:
         """Retract phase of :meth:`touch`: the setpoint back to 0, the finger within
         ``_SETTLE_TOL`` of it. Collisions stay on until the finger is clear of every window at
         or below its travel (it only moves back)."""
-        data, speed = self.data, self.settings.approach_speed
+        speed = self.settings.approach_speed
         dt = float(self.model.opt.timestep)
-        qpos, act = data.qpos, data.act
-        data.ctrl[0] = -speed
+        qpos, act = self.physics.qpos, self.physics.act
+        self.physics.ctrl[0] = -speed
         while act[0] > 0.0 or qpos[0] > _SETTLE_TOL:
             n = max(int(act[0] / (speed * dt)) if act[0] > 0.0 else 1, 1)
             if any(lo <= qpos[0] and hi >= _BEHIND for lo, hi in windows):
@@ -359,8 +349,7 @@ class Probe:
         if back:  # blocked start: the base goes where the finger can be
             origin = origin - back * direction
         mujoco.mj_resetData(self.model, self.data)
-        self.data.mocap_pos[self._mocap] = origin
-        mujoco.mju_quatZ2Vec(self.data.mocap_quat[self._mocap], direction)
+        self.physics.place_base(origin, direction)
         # What the robot knows: the search region (setpoint travel where it is slow, and where it
         # ends: once the finger, lagging by _lag, has left the region; 0 if the ray misses it).
         search = ball_interval(
@@ -369,10 +358,24 @@ class Probe:
         )  # fmt: skip
         s_in, s_end = (search[0], search[1] + self._lag) if search else (0.0, 0.0)
         # Batching only: where the tip centre can touch a hull (true geometry).
-        center = self.model.body_pos[self._object_body]
-        if ball_interval(origin, direction, center, self.contact_radius) is None:
-            return back, (s_in, s_end), []
+        if self._reach is None:  # a moving body besides the finger: contacts possible anywhere
+            return back, (s_in, s_end), [(-math.inf, math.inf)]
         return back, (s_in, s_end), merge(self._reach.intervals(origin, direction), _GUARD)
+
+
+def _static_reach(model: mujoco.MjModel, finger: int, reach: float) -> ConvexReach | None:
+    """The reach of the tip (``reach`` m) to every collision geom off the ``finger`` body; None
+    if one of them is on a body that moves (not fixed directly in the world)."""
+    bodies = set()
+    for g in range(model.ngeom):
+        body = int(model.geom_bodyid[g])
+        if body != finger and (model.geom_contype[g] or model.geom_conaffinity[g]):
+            bodies.add(body)
+    for body in bodies:
+        fixed = model.body_parentid[body] == 0 and model.body_jntnum[body] == 0
+        if not fixed or model.body_mocapid[body] >= 0:
+            return None
+    return ConvexReach(model, sorted(bodies), reach)
 
 
 def _warnings(data: mujoco.MjData) -> str:

@@ -78,7 +78,7 @@ def collision_radius(model: mujoco.MjModel, body: int) -> float:
 
 class ConvexReach:
     """Where a sphere of radius ``reach`` (m) moving along a ray can touch the collision geoms of
-    one body.
+    some static bodies.
 
     Each geom is bounded by its 26-DOP: the slabs ``d . x <= max_v d . v`` over its vertices v
     (body frame) for the 26 directions d of :func:`_kdop_directions`; MuJoCo collides meshes as
@@ -87,43 +87,47 @@ class ConvexReach:
     intervals no contact can exist.
 
     Args:
-        model: the compiled model; its ``body_pos`` / ``body_quat`` of ``body`` are read at each
-            :meth:`intervals` call (the env moves the object body per episode).
-        body: id of the (static) body.
+        model: the compiled model; the ``body_pos`` / ``body_quat`` of the bodies (children of
+            the world, no joint) are read at each :meth:`intervals` call (the env moves the
+            object body per episode).
+        bodies: ids of the bodies.
         reach: tip radius + tip margin (m).
     """
 
-    def __init__(self, model: mujoco.MjModel, body: int, reach: float):
-        self.model, self.body = model, body
+    def __init__(self, model: mujoco.MjModel, bodies: list[int], reach: float):
+        self.model = model
         self._directions = _kdop_directions()  # (D, 3)
-        offsets = []
-        for g in np.flatnonzero(model.geom_bodyid == body):
-            if model.geom_contype[g] or model.geom_conaffinity[g]:
-                support = (_geom_vertices(model, g) @ self._directions.T).max(axis=0)  # (D,)
-                offsets.append(support + reach + float(model.geom_margin[g]) + _TOLERANCE)
-        if not offsets:
-            raise ValueError(f"body {body}: has no collision geom")
-        self._offsets = np.asarray(offsets)  # (H, D) m
+        self._groups = []  # (body, (H, D) pushed-out slab offsets (m) of its collision geoms)
+        for body in bodies:
+            offsets = []
+            for g in np.flatnonzero(model.geom_bodyid == body):
+                if model.geom_contype[g] or model.geom_conaffinity[g]:
+                    support = (_geom_vertices(model, g) @ self._directions.T).max(axis=0)
+                    offsets.append(support + reach + float(model.geom_margin[g]) + _TOLERANCE)
+            if offsets:
+                self._groups.append((int(body), np.asarray(offsets)))
 
     def intervals(self, origin: np.ndarray, direction: np.ndarray) -> list[tuple[float, float]]:
         """Sorted travel intervals (s_in, s_out) (m, along the unit ``direction`` (3,) from
         ``origin`` (3,), world; any sign) of the sphere centre inside the pushed-out slabs of
         each geom, one per geom the ray line crosses."""
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, self.model.body_quat[self.body])
-        rot = rot.reshape(3, 3)
-        o = (origin - self.model.body_pos[self.body]) @ rot  # body frame
-        u = direction @ rot
-        den = self._directions @ u  # (D,)
-        num = self._offsets - self._directions @ o  # (H, D): d . (o + s u) <= offset
-        with np.errstate(divide="ignore", invalid="ignore"):
-            bound = num / den
-        ahead, behind = den > 0.0, den < 0.0
-        lo = np.where(behind, bound, -np.inf).max(axis=1)
-        hi = np.where(ahead, bound, np.inf).min(axis=1)
-        parallel = ~(ahead | behind)  # d . u = 0: inside the slab for all s, or never
-        keep = (lo <= hi) & ~np.any(parallel & (num < 0.0), axis=1)
-        return sorted(zip(lo[keep].tolist(), hi[keep].tolist(), strict=True))
+        out = []
+        for body, offsets in self._groups:
+            rot = np.empty(9)
+            mujoco.mju_quat2Mat(rot, self.model.body_quat[body])
+            rot = rot.reshape(3, 3)
+            o = (origin - self.model.body_pos[body]) @ rot  # body frame
+            den = self._directions @ (direction @ rot)  # (D,)
+            num = offsets - self._directions @ o  # (H, D): d . (o + s u) <= offset
+            with np.errstate(divide="ignore", invalid="ignore"):
+                bound = num / den
+            ahead, behind = den > 0.0, den < 0.0
+            lo = np.where(behind, bound, -np.inf).max(axis=1)
+            hi = np.where(ahead, bound, np.inf).min(axis=1)
+            parallel = ~(ahead | behind)  # d . u = 0: inside the slab for all s, or never
+            keep = (lo <= hi) & ~np.any(parallel & (num < 0.0), axis=1)
+            out += zip(lo[keep].tolist(), hi[keep].tolist(), strict=True)
+        return sorted(out)
 
 
 def merge(intervals: list[tuple[float, float]], slack: float) -> list[tuple[float, float]]:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from envs.ray_geometry import ball_interval
 from envs.scene import CAMERAS, ESTIMATE_RGBA, GHOSTS, INITIAL_RGBA
 
 RAY_RGBA = np.array([0.10, 0.30, 0.95, 1.0], dtype=np.float32)
@@ -142,9 +143,8 @@ class SceneRenderer:
         center, radius = self.search_region
         for origin, direction in self._rays:
             # Up to where the ray leaves the search region; RAY_LENGTH if it misses the region.
-            b = direction @ (center - origin)
-            disc = b * b - (center - origin) @ (center - origin) + radius * radius
-            length = b + np.sqrt(disc) if disc > 0.0 and b + np.sqrt(disc) > 0.0 else RAY_LENGTH
+            inside = ball_interval(origin, direction, center, radius)
+            length = inside[1] if inside is not None else RAY_LENGTH
             geom = scene.geoms[scene.ngeom]
             mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, size, origin, eye, RAY_RGBA)
             mujoco.mjv_connector(

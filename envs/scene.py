@@ -1,37 +1,43 @@
-"""MJCF composition of the TactilePose scene with ``dm_control.mjcf``.
+"""MJCF composition of the TactilePose scene with ``dm_control.mjcf`` from MJCF files.
 
-The scene holds, all named:
+``models/scene.xml`` (options, lights, skybox, the ``visual`` class) gets, all named:
 
-- ``object``: a static body (no joint) carrying the object's visual mesh (geom ``object_visual``,
-  class ``visual``: group 2, no contact, drawn red-ish as the ground truth in the paper's Fig. 1)
-  and its convex collision hulls (geoms ``object_collision_NN``, class ``collision``: group 3).
-  The env places it at each episode's true pose by writing ``model.body_pos`` / ``model.body_quat``.
-- ``probe_base``: a mocap body placed at the ray origin with its local +z along the ray (parked
-  0.22 m above the origin, pointing down, after a reset).
-- ``probe_finger``: the finger, a child of the base on the slide joint ``probe_slide`` (axis +z,
-  travel in m), driven by the integrated-velocity servo ``probe_drive`` (ctrl = setpoint speed,
-  m/s; activation = setpoint travel, m, clamped to [0, travel_limit]). Its only collision geom is
-  the spherical tip ``probe_tip``; the capsule shaft ``probe_shaft`` trails along the ray inside the
-  tip's swept volume, so it is visual only (it cannot touch first on an approach).
+- ``object/``: the object's model (``object.xml`` of its asset directory, ``envs.object_mjcf``)
+  attached to the world; its attachment frame is the object's static body (no joint), holding the
+  visual mesh (geom ``object/visual``, class ``visual``: group 2, no contact, drawn red-ish as the
+  ground truth in the paper's Fig. 1) and the convex collision hulls (geoms
+  ``object/collision_NNN``, class ``collision``: group 3). The env places it at each episode's
+  true pose by writing ``model.body_pos`` / ``model.body_quat`` (``envs.physics``).
 - ``ghost_estimate`` / ``ghost_initial``: mocap bodies with visual-only copies of the object mesh
   for the overlays (green / blue, translucent; alpha 0 while hidden), each inflated a little
   along its normals so that a ghost at the true pose does not z-fight with it (:func:`_add_ghosts`).
-- lights ``key_light``, ``fill_light`` and cameras ``overview`` (default), ``front``, ``side``,
-  ``top`` (tilted 15 deg off vertical), all aimed at the object's nominal position and zoomed to
-  the object's size, whatever it is (:func:`camera_poses`).
-- sensors ``probe_travel`` (m), ``probe_velocity`` (m/s), ``probe_drive_force`` (N).
+- ``probe/``: ``models/probe.xml`` attached on a mocap frame, the base, placed at the ray origin
+  with its local +z along the ray (parked 0.22 m above the origin, pointing down, after a reset).
+  The finger ``probe/finger`` slides on ``probe/slide`` (axis +z, travel in m), driven by the
+  integrated-velocity servo ``probe/drive`` (ctrl = setpoint speed, m/s; activation = setpoint
+  travel, m, clamped to [0, travel_limit]). Its only collision geom is the spherical tip
+  ``probe/tip``; the capsule shaft ``probe/shaft`` trails along the ray inside the tip's swept
+  volume, so it is visual only (it cannot touch first on an approach).
+- cameras ``overview`` (default), ``front``, ``side``, ``top`` (tilted 15 deg off vertical), all
+  aimed at the object's nominal position and zoomed to the object's size, whatever it is
+  (:func:`camera_poses`).
 
-Gravity is off: the object is fixed and the probe is driven, so weight plays no role.
+:class:`SceneConfig` sets the timestep (and with it the contacts' ``solref``), the tip radius,
+travel, drive and frame size on the parsed files. Gravity is off: the object is fixed and the
+probe is driven, so weight plays no role.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import pathlib
 
 import mujoco
 import numpy as np
 import trimesh
 from dm_control import mjcf
+
+from envs.object_mjcf import object_mjcf
 
 OBJECT_RGBA = (0.85, 0.32, 0.28, 1.0)  # ground truth: red-ish (paper Fig. 1)
 ESTIMATE_RGBA = (0.15, 0.75, 0.25, 0.35)  # estimate ghost: green, translucent
@@ -54,6 +60,14 @@ GHOST_OFFSETS = {"estimate": 0.004, "initial": 0.008}
 GHOSTS = ("estimate", "initial")
 
 _SHAFT_LENGTH = 0.2  # m, visual shaft behind the tip
+MODELS_DIR = pathlib.Path(__file__).resolve().parent / "models"
+#: Names of the parts the env and the probe use (dm_control prefixes attached models' names).
+OBJECT_BODY = "object/"
+PROBE_BASE = "probe/"
+PROBE_FINGER = "probe/finger"
+PROBE_TIP = "probe/tip"
+PROBE_SLIDE = "probe/slide"
+PROBE_DRIVE = "probe/drive"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -178,154 +192,65 @@ def _add_ghosts(root, visual, visual_mesh_path) -> None:
         )
 
 
+def _object_model(asset) -> mjcf.RootElement:
+    """The object's MJCF model: its ``object.xml``, else the same model written from its mesh
+    paths (an asset made by hand or by an older pipeline)."""
+    if asset.mjcf_path is not None:
+        return mjcf.from_path(str(asset.mjcf_path))
+    paths = [pathlib.Path(p).resolve() for p in asset.collision_mesh_paths]
+    return mjcf.from_xml_string(object_mjcf(pathlib.Path(asset.visual_mesh_path).resolve(), paths))
+
+
+def _probe_model(config: SceneConfig) -> mjcf.RootElement:
+    """``models/probe.xml`` with the sizes, travel and drive of ``config``."""
+    probe = mjcf.from_path(str(MODELS_DIR / "probe.xml"))
+    r = config.tip_radius
+    probe.find("default", "collision").geom.solref = (2.0 * config.timestep, 1.0)
+    probe.find("geom", "base_visual").set_attributes(
+        size=(2.5 * r, 0.5 * r), pos=(0.0, 0.0, -_SHAFT_LENGTH - r)
+    )
+    probe.find("body", "finger").inertial.mass = config.finger_mass
+    probe.find("joint", "slide").range = (-0.01, config.travel_limit + 0.01)
+    probe.find("geom", "tip").size = (r,)
+    probe.find("geom", "tip_visual").size = (r,)
+    shaft = probe.find("geom", "shaft")
+    shaft.set_attributes(fromto=(0.0, 0.0, -_SHAFT_LENGTH, 0.0, 0.0, -r), size=(0.6 * r,))
+    probe.find("actuator", "drive").set_attributes(
+        kp=config.drive_stiffness,
+        ctrlrange=(-config.max_speed, config.max_speed),
+        actrange=(0.0, config.travel_limit),
+    )
+    return probe
+
+
 def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
-    """Compose the MJCF model of ``asset`` (an ``envs.objects.ObjectAsset``) with the probe.
+    """Compose the MJCF model of ``asset`` (an ``envs.objects.ObjectAsset``) with the probe:
+    ``models/scene.xml``, the object attached (its frame is the object body ``object/``), the
+    ghosts, the cameras, and ``models/probe.xml`` attached on the mocap frame ``probe/``.
 
     Args:
-        asset: the object; uses ``visual_mesh_path`` and ``collision_mesh_paths``.
+        asset: the object; uses ``mjcf_path`` (or ``visual_mesh_path`` and
+            ``collision_mesh_paths``) and its reference mesh (camera framing).
         config: physical parameters.
     Returns:
         the ``mjcf.RootElement``; compile with :func:`compile_scene`.
     """
-    root = mjcf.RootElement(model="tactile_pose")
-    root.compiler.angle = "radian"
+    root = mjcf.from_path(str(MODELS_DIR / "scene.xml"))
     root.option.timestep = config.timestep
-    root.option.gravity = (0.0, 0.0, 0.0)
-    root.option.integrator = "implicitfast"
     getattr(root.visual, "global").offwidth = max(640, int(config.width))
     getattr(root.visual, "global").offheight = max(480, int(config.height))
     root.visual.quality.offsamples = int(config.multisamples)
-    root.visual.headlight.ambient = (0.25, 0.25, 0.25)
-    root.visual.headlight.diffuse = (0.35, 0.35, 0.35)
+    _add_cameras(root.worldbody, asset.reference_mesh.convex_hull.vertices,
+                 config.width / config.height)  # fmt: skip
 
-    visual = root.default.add("default", dclass="visual")
-    visual.geom.set_attributes(contype=0, conaffinity=0, group=2, density=0)
-    collision = root.default.add("default", dclass="collision")
-    collision.geom.set_attributes(
-        contype=1,
-        conaffinity=1,
-        group=3,
-        condim=3,
-        friction=(0.3, 0.005, 0.0001),
-        solref=(2.0 * config.timestep, 1.0),
-        density=0,
-    )
-
-    root.asset.add("mesh", name="object_visual_mesh", file=str(asset.visual_mesh_path))
-    for i, path in enumerate(asset.collision_mesh_paths):
-        root.asset.add("mesh", name=f"object_collision_mesh_{i:02d}", file=str(path))
-    root.asset.add(
-        "texture",
-        name="skybox",
-        type="skybox",
-        builtin="gradient",
-        rgb1=(0.93, 0.94, 0.96),
-        rgb2=(0.70, 0.74, 0.80),
-        width=64,
-        height=64,
-    )
-
-    world = root.worldbody
-    # No shadows: with nothing but the object in the scene they add little and halve the frame
-    # rate of CPU (llvmpipe) rendering.
-    world.add(
-        "light",
-        name="key_light",
-        pos=(0.6, -0.6, 1.2),
-        dir=(-0.5, 0.5, -1.0),
-        directional=True,
-        castshadow=False,
-    )
-    world.add(
-        "light",
-        name="fill_light",
-        pos=(-0.6, 0.4, 0.8),
-        dir=(0.6, -0.4, -0.8),
-        directional=True,
-        diffuse=(0.35, 0.35, 0.35),
-        castshadow=False,
-    )
-    _add_cameras(world, asset.reference_mesh.convex_hull.vertices, config.width / config.height)
-
-    obj = world.add("body", name="object")
-    obj.add(
-        "geom",
-        name="object_visual",
-        dclass=visual,
-        type="mesh",
-        mesh="object_visual_mesh",
-        rgba=OBJECT_RGBA,
-    )
-    for i in range(len(asset.collision_mesh_paths)):
-        obj.add(
-            "geom",
-            name=f"object_collision_{i:02d}",
-            dclass=collision,
-            type="mesh",
-            mesh=f"object_collision_mesh_{i:02d}",
-            rgba=(0.5, 0.5, 0.5, 0.5),
-        )
-
-    _add_ghosts(root, visual, asset.visual_mesh_path)
-
-    r = config.tip_radius
+    obj = _object_model(asset)
+    obj.find("default", "collision").geom.solref = (2.0 * config.timestep, 1.0)
+    obj.find("geom", "visual").rgba = OBJECT_RGBA
+    root.attach(obj)
+    _add_ghosts(root, root.find("default", "visual"), asset.visual_mesh_path)
     # Parked above the object, pointing down, until the first touch places it.
-    base = world.add("body", name="probe_base", mocap=True, pos=(0.0, 0.0, 0.22), quat=(0, 1, 0, 0))
-    base.add(
-        "geom",
-        name="probe_base_visual",
-        dclass=visual,
-        type="cylinder",
-        size=(2.5 * r, 0.5 * r),
-        pos=(0.0, 0.0, -_SHAFT_LENGTH - r),
-        rgba=SHAFT_RGBA,
-    )
-    finger = base.add("body", name="probe_finger")
-    finger.add(
-        "inertial", pos=(0.0, 0.0, 0.0), mass=config.finger_mass, diaginertia=(1e-6, 1e-6, 1e-6)
-    )
-    finger.add(
-        "joint",
-        name="probe_slide",
-        type="slide",
-        axis=(0.0, 0.0, 1.0),
-        limited=True,
-        range=(-0.01, config.travel_limit + 0.01),
-    )
-    finger.add(
-        "geom",
-        name="probe_tip",
-        dclass=collision,
-        type="sphere",
-        size=(r,),
-        rgba=TIP_RGBA,
-    )
-    finger.add(
-        "geom", name="probe_tip_visual", dclass=visual, type="sphere", size=(r,), rgba=TIP_RGBA
-    )
-    finger.add(
-        "geom",
-        name="probe_shaft",
-        dclass=visual,
-        type="capsule",
-        fromto=(0.0, 0.0, -_SHAFT_LENGTH, 0.0, 0.0, -r),
-        size=(0.6 * r,),
-        rgba=SHAFT_RGBA,
-    )
-    finger.add("site", name="probe_tip_site", type="sphere", size=(r,), group=4)
-
-    root.actuator.add(
-        "intvelocity",
-        name="probe_drive",
-        joint="probe_slide",
-        kp=config.drive_stiffness,
-        dampratio=1.0,
-        ctrlrange=(-config.max_speed, config.max_speed),
-        actrange=(0.0, config.travel_limit),
-    )
-    root.sensor.add("jointpos", name="probe_travel", joint="probe_slide")
-    root.sensor.add("jointvel", name="probe_velocity", joint="probe_slide")
-    root.sensor.add("actuatorfrc", name="probe_drive_force", actuator="probe_drive")
+    base = root.attach(_probe_model(config))
+    base.set_attributes(mocap=True, pos=(0.0, 0.0, 0.22), quat=(0, 1, 0, 0))
     return root
 
 

@@ -13,11 +13,11 @@ from gymnasium import spaces, utils
 from scipy.spatial.transform import Rotation
 
 from envs.actions import WORKSPACE_HALF, validate_action
-from envs.env_args import check_geometry, check_scalars
+from envs.env_args import check_geometry, check_rendering, check_scalars
 from envs.objects import resolve_object
 from envs.probe import Probe, ProbeSettings
 from envs.render import SceneRenderer
-from envs.scene import CAMERAS, SceneConfig, build_scene, compile_scene
+from envs.scene import SceneConfig, build_scene, compile_scene
 
 _NOISE_BOUND_SIGMAS = 50.0  # the point space reaches 50 sigma beyond the workspace
 
@@ -30,6 +30,27 @@ def _is_real(value) -> bool:
 def _wxyz(rotation: Rotation) -> np.ndarray:
     """(4,) quaternion (w, x, y, z) of a scipy rotation (scipy stores x, y, z, w)."""
     return np.roll(rotation.as_quat(), 1)
+
+
+def _spaces(noise_std: float, prior_translation_range: float) -> tuple[spaces.Box, spaces.Dict]:
+    """The action space (rays) and the observation space (see ``TactilePoseEnv``)."""
+    point_bound = WORKSPACE_HALF + _NOISE_BOUND_SIGMAS * noise_std
+    pose_bound = 1.0 + float(prior_translation_range)
+    action_space = spaces.Box(
+        low=np.array([-WORKSPACE_HALF] * 3 + [-1.0] * 3, dtype=np.float32),
+        high=np.array([WORKSPACE_HALF] * 3 + [1.0] * 3, dtype=np.float32),
+        dtype=np.float32,
+    )
+    observation_space = spaces.Dict(
+        {
+            "contact": spaces.Discrete(2),
+            "point": spaces.Box(-point_bound, point_bound, (3,), np.float64),
+            "normal": spaces.Box(-1.0, 1.0, (3,), np.float64),
+            "force": spaces.Box(0.0, 1e6, (1,), np.float64),
+            "prior_pose": spaces.Box(-pose_bound, pose_bound, (7,), np.float64),
+        }
+    )
+    return action_space, observation_space
 
 
 class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
@@ -204,15 +225,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             travel_limit=travel_limit, probe_speed=probe_speed, approach_speed=approach_speed,
             force_threshold=force_threshold, standoff=standoff,
         )  # fmt: skip
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
-        for name, value in (("width", width), ("height", height)):
-            if not (isinstance(value, int | np.integer) and 0 < value <= 8192):
-                raise ValueError(
-                    f"{name}={value!r}: expected an integer number of pixels in 1..8192"
-                )
-        if camera not in CAMERAS:
-            raise ValueError(f"camera={camera!r}: expected one of {CAMERAS}")
+        check_rendering(render_mode, width, height, camera)
         settings = ProbeSettings(probe_speed, approach_speed, force_threshold, standoff)
 
         self.asset = resolve_object(object)
@@ -231,7 +244,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self.model = compile_scene(build_scene(self.asset, config))
         self.data = mujoco.MjData(self.model)
         self.probe = Probe(self.model, self.data, settings)
-        self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
+        self._object_body = self.probe.physics.object_body
         # Bounding radius r_obj of the object about its frame origin, its volume centroid (m).
         self._object_radius = float(np.linalg.norm(self.object_mesh.vertices, axis=1).max())
         check_geometry(
@@ -242,22 +255,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self._frame_callback: Callable[[np.ndarray], None] | None = None
         self._frame_dt = 1.0 / 30.0
 
-        point_bound = WORKSPACE_HALF + _NOISE_BOUND_SIGMAS * self.noise_std
-        pose_bound = 1.0 + self.prior_translation_range
-        self.action_space = spaces.Box(
-            low=np.array([-WORKSPACE_HALF] * 3 + [-1.0] * 3, dtype=np.float32),
-            high=np.array([WORKSPACE_HALF] * 3 + [1.0] * 3, dtype=np.float32),
-            dtype=np.float32,
-        )
-        self.observation_space = spaces.Dict(
-            {
-                "contact": spaces.Discrete(2),
-                "point": spaces.Box(-point_bound, point_bound, (3,), np.float64),
-                "normal": spaces.Box(-1.0, 1.0, (3,), np.float64),
-                "force": spaces.Box(0.0, 1e6, (1,), np.float64),
-                "prior_pose": spaces.Box(-pose_bound, pose_bound, (7,), np.float64),
-            }
-        )
+        self.action_space, self.observation_space = _spaces(self.noise_std, prior_translation_range)
         self._pose = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         self._prior = self._pose.copy()
         self._rot = np.eye(3)
@@ -276,8 +274,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self._pose = np.concatenate([pos, _wxyz(true_rot)])
         self._prior = np.concatenate([pos + d_pos, _wxyz(prior_rot)])
         self._rot = true_rot.as_matrix()
-        self.model.body_pos[self._object_body] = self._pose[:3]
-        self.model.body_quat[self._object_body] = self._pose[3:]
+        self.probe.physics.set_object_pose(self._pose[:3], self._pose[3:])
         # The ball the robot knows holds the object (reference surface and collision hulls):
         # |p_true - p_prior| <= sqrt(3) range.
         r_obj = max(self._object_radius, self.probe.hull_radius)
@@ -348,8 +345,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self._touches, self._frame_dt, self.spec = ep["touches"], ep["frame_dt"], ep["spec"]
         self._np_random, self._np_random_seed = ep["np_random"], ep["np_random_seed"]
         self.action_space, self.observation_space = ep["action_space"], ep["observation_space"]
-        self.model.body_pos[self._object_body] = self._pose[:3]
-        self.model.body_quat[self._object_body] = self._pose[3:]
+        self.probe.physics.set_object_pose(self._pose[:3], self._pose[3:])
         if math.isfinite(ep["search_region"][1]):  # else never reset: all of space, as built
             self.probe.set_search_region(*ep["search_region"])
         self._renderer.search_region = ep["drawn_region"]

@@ -9,7 +9,7 @@ import trimesh
 
 from envs.objects import ObjectAsset, resolve_object
 from envs.probe import _GUARD, Probe, ProbeSettings
-from envs.scene import SceneConfig, build_scene, compile_scene
+from envs.scene import OBJECT_BODY, PROBE_TIP, SceneConfig, build_scene, compile_scene
 
 HALF = 0.05  # m, half side of the test cube
 RANGE = 0.05  # m, prior translation range per axis for the search-region tests
@@ -46,7 +46,7 @@ def make_probe(asset, settings=None, center=(0.0, 0.0, 0.0), slack=0.0, **config
 
 def set_true_position(model, position):
     """Move the (static) object body to ``position`` (3,) m, as the env does at reset."""
-    model.body_pos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")] = position
+    model.body_pos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)] = position
 
 
 @pytest.fixture(scope="module")
@@ -264,7 +264,7 @@ def test_scene_parts_are_named_and_classed(box_probe):
     ):
         names = [mujoco.mj_id2name(model, kind, i) for i in range(count)]
         assert all(names) and len(set(names)) == count, (kind, names)
-    assert model.ncam >= 1 and model.nsensor >= 1
+    assert model.ncam >= 1 and model.nsensor == 0 and model.nsite == 0  # nothing unused
     for i in range(model.ngeom):
         name = mujoco.mj_id2name(model, obj.mjOBJ_GEOM, i)
         collides = model.geom_contype[i] or model.geom_conaffinity[i]
@@ -274,7 +274,7 @@ def test_scene_parts_are_named_and_classed(box_probe):
         for i in range(model.ngeom)
         if model.geom_contype[i]
     }
-    assert colliding == {"probe_tip", "object_collision_00"}
+    assert colliding == {PROBE_TIP, "object/collision_000"}
     assert np.all(model.opt.gravity == 0.0)
 
 

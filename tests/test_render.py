@@ -7,6 +7,7 @@ import pytest
 from _gl import require_gl
 
 import envs  # noqa: F401  (registers TactilePose-v0)
+from envs.scene import OBJECT_BODY
 
 
 @pytest.fixture(autouse=True)
@@ -118,7 +119,7 @@ def test_cameras_frame_the_object(name):
         "TactilePose-v0", object=name, render_mode="rgb_array", width=320, height=240
     )
     env = e.unwrapped
-    body = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    body = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
     for seed in range(3):  # three yaws
         env.reset(seed=seed)
         with_object = env.render().astype(int)
