@@ -61,8 +61,9 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from envs.free_space import FreeSpace
 from envs.physics import ScenePhysics
-from envs.ray_geometry import ConvexReach, ball_interval, collision_radius, merge
+from envs.ray_geometry import ball_interval, collision_radius, merge, static_reach
 
 _SETTLE_TOL = 1e-3  # m: the retract ends once the finger is back within 1 mm of travel 0
 # m: slack of the contact ball, for the finger's discrete-time deviation from its setpoint (it lags
@@ -71,6 +72,7 @@ _GUARD = 5e-3
 _ARRIVAL_STEP = 1e-3  # m: step of the backward search for the clear start of a blocked start
 _BEHIND = -0.02  # m: below the slide's lower limit (-0.01 m) minus _GUARD: the finger stays above
 _CONTACT_BIT = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+_FREE_MIN = 8  # steps: shorter contact-free chunks stay in the scene (copying costs ~4 steps)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -129,12 +131,20 @@ class Probe:
     Args:
         model, data: the scene's ``MjModel`` / ``MjData``; ``data`` is reset at each touch.
         settings: guarded-move settings.
+        free_model: optional, the probe alone (``envs.scene.build_free_scene``): the contact-free
+            chunks then run there (``envs.free_space``; same trajectory, cheaper steps).
 
     Until ``set_search_region`` is called the search region is all of space: every touch runs at
     ``probe_speed`` until contact or the travel limit.
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, settings: ProbeSettings):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        settings: ProbeSettings,
+        free_model: mujoco.MjModel | None = None,
+    ):
         self.model, self.data, self.settings = model, data, settings
         self.physics = ScenePhysics(model, data)
         self._mocap, self._tip = self.physics.base_mocap, self.physics.tip_geom
@@ -159,10 +169,11 @@ class Probe:
         tip_margin = float(model.geom_margin[self._tip])
         self.contact_radius = self.hull_radius + self.tip_radius + tip_margin
         self._scratch = mujoco.MjData(model)  # tip overlap tests of a blocked start
-        self._reach = _static_reach(model, self.physics.finger_body, self.tip_radius + tip_margin)
+        self._reach = static_reach(model, self.physics.finger_body, self.tip_radius + tip_margin)
         #: switch collisions off in steps where no contact can exist (tests compare with False);
         #: only where every collision geom but the tip's is static (the windows know them all)
         self.skip_free_collisions = self._reach is not None
+        self._free = FreeSpace(model, free_model) if free_model and self._reach else None
 
     def set_search_region(self, center: np.ndarray, radius: float) -> None:
         """The ball the robot knows holds the object: ``center`` (3,) world m, ``radius`` m.
@@ -241,16 +252,24 @@ class Probe:
         dt, limit = float(model.opt.timestep), self.travel_limit
         # Far more steps than any touch needs (approach at probe_speed, retract, settling).
         budget = int(4.0 * limit * (1 / s.probe_speed + 1 / s.approach_speed) / dt) + 1000
+        if self._free is not None:
+            self._free.reset()  # clears its warnings
         state = {"steps": 0, "next_frame": 0.0 if on_frame is not None else math.inf}
 
-        def advance(n: int, collide: bool) -> None:
+        def advance(n: int, collide: bool, settle: float = 0.0) -> None:
             if on_frame is not None:
                 if data.time >= state["next_frame"] - 1e-9:
                     on_frame()
                     state["next_frame"] += frame_dt
                 n = min(n, max(1, int((state["next_frame"] - data.time) / dt + 1e-6)))
-            self._set_collisions(collide)
-            mujoco.mj_step(model, data, n)
+            free = not collide and on_frame is None and self.skip_free_collisions and self._free
+            if free and settle:  # the rest of the retract (setpoint step ``settle`` m)
+                n = self._free.retract(data, settle, _SETTLE_TOL, budget - state["steps"])
+            elif free and n >= _FREE_MIN:
+                self._free.step(data, n)
+            else:
+                self._set_collisions(collide)
+                mujoco.mj_step(model, data, n)
             state["steps"] += n
             if state["steps"] > budget:
                 raise RuntimeError(
@@ -265,8 +284,9 @@ class Probe:
             self._set_collisions(True)
         if on_frame is not None:
             on_frame()
-        if data.warning.number.any():  # e.g. unstable: MuJoCo reset the data and went on
-            raise RuntimeError(f"MuJoCo warning during a touch: {_warnings(data)}")
+        for d in (data, self._free.data) if self._free is not None else (data,):
+            if d.warning.number.any():  # e.g. unstable: MuJoCo reset the data and went on
+                raise RuntimeError(f"MuJoCo warning during a touch: {_warnings(d)}")
 
         contact = peak >= s.force_threshold
         point, normal = (point, normal) if contact else (np.full(3, np.nan),) * 2
@@ -274,8 +294,7 @@ class Probe:
                            state["steps"])  # fmt: skip
 
     def _set_collisions(self, on: bool) -> None:
-        """Switch MuJoCo's collision detection (``mjDSBL_CONTACT``) on or off; off only where
-        the reach windows show that it would find no contact (it then changes nothing)."""
+        """MuJoCo's collision detection on or off (``mjDSBL_CONTACT``; off: no contact possible)."""
         flags = self.model.opt.disableflags
         off = flags & _CONTACT_BIT
         if on and off:
@@ -336,7 +355,7 @@ class Probe:
             if any(lo <= qpos[0] and hi >= _BEHIND for lo, hi in windows):
                 advance(1, True)
             else:
-                advance(n, False)
+                advance(n, False, speed * dt)
 
     def _place(
         self, origin: np.ndarray, direction: np.ndarray
@@ -361,21 +380,6 @@ class Probe:
         if self._reach is None:  # a moving body besides the finger: contacts possible anywhere
             return back, (s_in, s_end), [(-math.inf, math.inf)]
         return back, (s_in, s_end), merge(self._reach.intervals(origin, direction), _GUARD)
-
-
-def _static_reach(model: mujoco.MjModel, finger: int, reach: float) -> ConvexReach | None:
-    """The reach of the tip (``reach`` m) to every collision geom off the ``finger`` body; None
-    if one of them is on a body that moves (not fixed directly in the world)."""
-    bodies = set()
-    for g in range(model.ngeom):
-        body = int(model.geom_bodyid[g])
-        if body != finger and (model.geom_contype[g] or model.geom_conaffinity[g]):
-            bodies.add(body)
-    for body in bodies:
-        fixed = model.body_parentid[body] == 0 and model.body_jntnum[body] == 0
-        if not fixed or model.body_mocapid[body] >= 0:
-            return None
-    return ConvexReach(model, sorted(bodies), reach)
 
 
 def _warnings(data: mujoco.MjData) -> str:

@@ -130,6 +130,21 @@ class ConvexReach:
         return sorted(out)
 
 
+def static_reach(model: mujoco.MjModel, finger: int, reach: float) -> ConvexReach | None:
+    """The reach of the tip (``reach`` m) to every collision geom off the ``finger`` body; None
+    if one of them is on a body that moves (not fixed directly in the world)."""
+    bodies = set()
+    for g in range(model.ngeom):
+        body = int(model.geom_bodyid[g])
+        if body != finger and (model.geom_contype[g] or model.geom_conaffinity[g]):
+            bodies.add(body)
+    for body in bodies:
+        fixed = model.body_parentid[body] == 0 and model.body_jntnum[body] == 0
+        if not fixed or model.body_mocapid[body] >= 0:
+            return None
+    return ConvexReach(model, sorted(bodies), reach)
+
+
 def merge(intervals: list[tuple[float, float]], slack: float) -> list[tuple[float, float]]:
     """Sorted ``intervals`` (m) each grown by ``slack`` (m) on both sides, overlaps merged."""
     out: list[tuple[float, float]] = []

@@ -235,11 +235,7 @@ def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
     Returns:
         the ``mjcf.RootElement``; compile with :func:`compile_scene`.
     """
-    root = mjcf.from_path(str(MODELS_DIR / "scene.xml"))
-    root.option.timestep = config.timestep
-    getattr(root.visual, "global").offwidth = max(640, int(config.width))
-    getattr(root.visual, "global").offheight = max(480, int(config.height))
-    root.visual.quality.offsamples = int(config.multisamples)
+    root = _scene_root(config)
     _add_cameras(root.worldbody, asset.reference_mesh.convex_hull.vertices,
                  config.width / config.height)  # fmt: skip
 
@@ -248,10 +244,36 @@ def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
     obj.find("geom", "visual").rgba = OBJECT_RGBA
     root.attach(obj)
     _add_ghosts(root, root.find("default", "visual"), asset.visual_mesh_path)
-    # Parked above the object, pointing down, until the first touch places it.
+    _attach_probe(root, config)
+    return root
+
+
+def build_free_scene(config: SceneConfig) -> mjcf.RootElement:
+    """The scene of :func:`build_scene` without the object, the ghosts' meshes and the cameras:
+    the probe alone, with the same mocap bodies, for the contact-free steps
+    (``envs.free_space``)."""
+    root = _scene_root(config)
+    for ghost in GHOSTS:
+        root.worldbody.add("body", name=f"ghost_{ghost}", mocap=True)
+    _attach_probe(root, config)
+    return root
+
+
+def _scene_root(config: SceneConfig) -> mjcf.RootElement:
+    """``models/scene.xml`` with the timestep and frame size of ``config``."""
+    root = mjcf.from_path(str(MODELS_DIR / "scene.xml"))
+    root.option.timestep = config.timestep
+    getattr(root.visual, "global").offwidth = max(640, int(config.width))
+    getattr(root.visual, "global").offheight = max(480, int(config.height))
+    root.visual.quality.offsamples = int(config.multisamples)
+    return root
+
+
+def _attach_probe(root: mjcf.RootElement, config: SceneConfig) -> None:
+    """Attach the probe on its mocap frame, parked above the object, pointing down, until the
+    first touch places it."""
     base = root.attach(_probe_model(config))
     base.set_attributes(mocap=True, pos=(0.0, 0.0, 0.22), quat=(0, 1, 0, 0))
-    return root
 
 
 def compile_scene(root: mjcf.RootElement) -> mujoco.MjModel:

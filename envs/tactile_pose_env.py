@@ -17,7 +17,7 @@ from envs.env_args import check_geometry, check_rendering, check_scalars
 from envs.objects import resolve_object
 from envs.probe import Probe, ProbeSettings
 from envs.render import SceneRenderer
-from envs.scene import SceneConfig, build_scene, compile_scene
+from envs.scene import SceneConfig, build_free_scene, build_scene, compile_scene
 
 _NOISE_BOUND_SIGMAS = 50.0  # the point space reaches 50 sigma beyond the workspace
 
@@ -243,7 +243,8 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         )
         self.model = compile_scene(build_scene(self.asset, config))
         self.data = mujoco.MjData(self.model)
-        self.probe = Probe(self.model, self.data, settings)
+        free = compile_scene(build_free_scene(config))  # the probe alone: contact-free steps
+        self.probe = Probe(self.model, self.data, settings, free)
         self._object_body = self.probe.physics.object_body
         # Bounding radius r_obj of the object about its frame origin, its volume centroid (m).
         self._object_radius = float(np.linalg.norm(self.object_mesh.vertices, axis=1).max())

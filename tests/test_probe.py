@@ -9,7 +9,14 @@ import trimesh
 
 from envs.objects import ObjectAsset, resolve_object
 from envs.probe import _GUARD, Probe, ProbeSettings
-from envs.scene import OBJECT_BODY, PROBE_TIP, SceneConfig, build_scene, compile_scene
+from envs.scene import (
+    OBJECT_BODY,
+    PROBE_TIP,
+    SceneConfig,
+    build_free_scene,
+    build_scene,
+    compile_scene,
+)
 
 HALF = 0.05  # m, half side of the test cube
 RANGE = 0.05  # m, prior translation range per axis for the search-region tests
@@ -38,7 +45,7 @@ def make_probe(asset, settings=None, center=(0.0, 0.0, 0.0), slack=0.0, **config
     cfg = SceneConfig(**config)
     model = compile_scene(build_scene(asset, cfg))
     data = mujoco.MjData(model)
-    probe = Probe(model, data, settings)
+    probe = Probe(model, data, settings, compile_scene(build_free_scene(cfg)))
     radius = np.linalg.norm(asset.reference_mesh.vertices, axis=1).max()
     probe.set_search_region(np.asarray(center, float), float(radius + slack))
     return probe, model, data, cfg
@@ -316,9 +323,10 @@ def test_blocked_start_meets_the_face_behind_the_origin(box_probe, origin, direc
 
 @pytest.mark.parametrize("name", ["bunny", "bracket"])
 def test_switching_collisions_off_where_no_contact_can_exist_changes_nothing(name):
-    """Collision detection is switched off in the steps where the reach windows (k-DOPs of the
-    hulls pushed out by the tip radius) rule a contact out; with it always on, every touch of the
-    env's own ray kinds (into the object, past it, blocked starts) is the same, bit for bit."""
+    """Where the reach windows (k-DOPs of the hulls pushed out by the tip radius) rule a contact
+    out, collision detection is off and the chunks run in the probe-only model; with collisions
+    always on in the scene, every touch (into the object, past it, blocked starts) is the same,
+    bit for bit."""
     asset = resolve_object(name)
     fast, model, _, _ = make_probe(asset, center=(0.01, -0.02, 0.01), slack=0.1)
     exact = Probe(model, mujoco.MjData(model), fast.settings)
@@ -336,3 +344,4 @@ def test_switching_collisions_off_where_no_contact_can_exist_changes_nothing(nam
         contacts += a.contact
         assert model.opt.disableflags == 0  # switched back on after every touch
     assert 20 < contacts < 60
+    assert fast._free is not None and exact._free is None
