@@ -8,6 +8,7 @@ Each object lives in ``assets/<name>/`` and is written by ``scripts/build_assets
 - ``reference.obj``: the watertight reference ("true") surface in the object frame (m).
 - ``visual.obj``: decimated mesh for rendering.
 - ``collision_NNN.obj``: convex hulls (CoACD parts) that MuJoCo collides.
+- ``object.xml``: the object's MJCF model (visual and collision geoms, ``envs.object_mjcf``).
 
 Load them with :func:`envs.objects.resolve_object`.
 """

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Build an object's assets (reference surface, visual mesh, convex collision hulls, meta.json).
+"""Build an object's assets (reference surface, visual mesh, convex hulls, object.xml, meta.json).
 
     scripts/build_assets.py my_part.stl --name part     # -> ~/.cache/tactilepose/objects/part/
     scripts/build_assets.py scan.ply --name cup --size 0.12 --out /tmp/objects
