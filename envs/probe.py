@@ -45,7 +45,10 @@ contact can exist. The approach runs in chunks until the setpoint (which the fin
 the next window and again once the finger is past it, also inside the search region; inside a
 window the contacts are read after every step. The retract runs in chunks once the finger is clear
 of every window at or below its travel. In the chunks MuJoCo's collision detection is switched off
-(``mjDSBL_CONTACT``): it would find nothing there, and it is a third of a step's cost. The
+(``mjDSBL_CONTACT``): it would find nothing there, and it is a third of a step's cost; given a
+probe-only ``free_model``, chunks of 8+ steps and the rest of a retract run there (not while frames
+are streamed)
+(``envs.free_space``: no object geoms to place, 60 % of the step's cost). The
 trajectory and every output are bit for bit those of plain single stepping with collisions always
 on (tested); the true geometry only changes the batching. (Where a blocked start begins is physics,
 not batching: MuJoCo's own collision test of the tip against the hulls, on a scratch ``MjData``.)
