@@ -5,7 +5,7 @@ move depends only on what the robot knows: the ray and the *search region*, a ba
 holds the object (``set_search_region``; the env passes a ball about the prior position), grown by
 the tip radius and ``standoff``. Never on the object's true pose:
 
-1. the base (mocap body ``probe_base``) is placed at the ray origin, its +z along the ray, the
+1. the base (the mocap body ``probe/``) is placed at the ray origin, its +z along the ray, the
    finger at rest at travel 0;
 2. approach: the drive's setpoint advances at ``approach_speed`` outside the search region and at
    ``probe_speed`` inside it (the standoff lets the finger settle to ``probe_speed`` before it can
@@ -38,14 +38,20 @@ Speed without shortcuts: the physics is always ``mj_step``; chunking (``mj_step(
 C) only decides how many steps run per Python call. A chunk must end at or before the step at which
 any decision of the loop could change: the speed switch, the end of a phase, a frame time, or the
 first step at which a contact could exist. For the last one the probe uses the true geometry of the
-model: the *contact ball* about the object body's origin that holds every vertex of its collision
-hulls, grown by the tip radius and the geoms' margins. No contact can exist while the tip centre is
-outside it, so the approach runs in chunks until the setpoint (which the finger trails) is within
-``_GUARD`` of it and again once the finger is ``_GUARD`` past it, also inside the search region;
-in between the contacts are read after every step. The retract runs in chunks. The trajectory and
-every output are bit for bit those of plain single stepping (tested); the true geometry only
-changes the batching. (Where a blocked start begins is physics, not batching: MuJoCo's own
-collision test of the tip against the hulls, on a scratch ``MjData``.)
+model (``envs.ray_geometry.ConvexReach``): each collision hull bounded by its 26-DOP, pushed out by
+the tip radius and the margins, holds every tip centre that touches the hull, so the ray's travel
+intervals through those polytopes, each grown by ``_GUARD``, are the *windows* outside which no
+contact can exist. The approach runs in chunks until the setpoint (which the finger trails) reaches
+the next window and again once the finger is past it, also inside the search region; inside a
+window the contacts are read after every step. The retract runs in chunks once the finger is clear
+of every window at or below its travel. In the chunks MuJoCo's collision detection is switched off
+(``mjDSBL_CONTACT``): it would find nothing there, and it is a third of a step's cost; given a
+probe-only ``free_model``, chunks of 8+ steps and the rest of a retract run there (not while frames
+are streamed)
+(``envs.free_space``: no object geoms to place, 60 % of the step's cost). The
+trajectory and every output are bit for bit those of plain single stepping with collisions always
+on (tested); the true geometry only changes the batching. (Where a blocked start begins is physics,
+not batching: MuJoCo's own collision test of the tip against the hulls, on a scratch ``MjData``.)
 """
 
 from __future__ import annotations
@@ -58,11 +64,18 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from envs.free_space import FreeSpace
+from envs.physics import ScenePhysics
+from envs.ray_geometry import ball_interval, collision_radius, merge, static_reach
+
 _SETTLE_TOL = 1e-3  # m: the retract ends once the finger is back within 1 mm of travel 0
 # m: slack of the contact ball, for the finger's discrete-time deviation from its setpoint (it lags
 # behind it; the critically damped servo does not overshoot) and one step of travel at 1 m/s.
 _GUARD = 5e-3
 _ARRIVAL_STEP = 1e-3  # m: step of the backward search for the clear start of a blocked start
+_BEHIND = -0.02  # m: below the slide's lower limit (-0.01 m) minus _GUARD: the finger stays above
+_CONTACT_BIT = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+_FREE_MIN = 8  # steps: shorter contact-free chunks stay in the scene (copying costs ~4 steps)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,43 +128,31 @@ class TouchResult:
     steps: int
 
 
-def _ball_interval(
-    origin: np.ndarray, direction: np.ndarray, center: np.ndarray, radius: float
-) -> tuple[float, float] | None:
-    """Travel interval [s_in, s_out] (m, s_in clipped at 0) of the ray inside a ball; None if
-    the ray misses it, only grazes it, or the ball lies behind the origin.
-
-    ``origin``, ``center``: (3,) m; ``direction``: unit (3,); ``radius``: m (inf: all of space).
-    """
-    if math.isinf(radius):
-        return 0.0, math.inf
-    rel = origin - center
-    b = float(direction @ rel)
-    disc = b * b - (float(rel @ rel) - radius * radius)  # |o + s d - c|^2 = r^2, solved for s
-    if disc <= 0.0 or -b + math.sqrt(disc) <= 0.0:  # missed, or the ball lies behind the origin
-        return None
-    root = math.sqrt(disc)
-    return max(-b - root, 0.0), -b + root
-
-
 class Probe:
     """Runs touches in a compiled scene (see ``envs.scene``).
 
     Args:
         model, data: the scene's ``MjModel`` / ``MjData``; ``data`` is reset at each touch.
         settings: guarded-move settings.
+        free_model: optional, the probe alone (``envs.scene.build_free_scene``): the contact-free
+            chunks then run there (``envs.free_space``; same trajectory, cheaper steps).
 
     Until ``set_search_region`` is called the search region is all of space: every touch runs at
     ``probe_speed`` until contact or the travel limit.
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, settings: ProbeSettings):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        settings: ProbeSettings,
+        free_model: mujoco.MjModel | None = None,
+    ):
         self.model, self.data, self.settings = model, data, settings
-        name2id, obj = mujoco.mj_name2id, mujoco.mjtObj
-        self._mocap = model.body_mocapid[name2id(model, obj.mjOBJ_BODY, "probe_base")]
-        self._tip = name2id(model, obj.mjOBJ_GEOM, "probe_tip")
+        self.physics = ScenePhysics(model, data)
+        self._mocap, self._tip = self.physics.base_mocap, self.physics.tip_geom
         self.tip_radius = float(model.geom_size[self._tip, 0])
-        actuator = name2id(model, obj.mjOBJ_ACTUATOR, "probe_drive")
+        actuator = self.physics.drive
         self.travel_limit = float(model.actuator_actrange[actuator, 1])
         max_speed = float(model.actuator_ctrlrange[actuator, 1])
         for name in ("probe_speed", "approach_speed"):
@@ -161,35 +162,21 @@ class Probe:
         # Steady-state lag of the finger behind the setpoint at probe_speed (m): kv v / kp.
         kp, kv = model.actuator_gainprm[actuator, 0], -model.actuator_biasprm[actuator, 2]
         self._lag = float(kv / kp * settings.probe_speed)
-        self._force6 = np.zeros(6)
         self._search_center = np.zeros(3)
         self._search_radius = math.inf
-        self._object_body = name2id(model, obj.mjOBJ_BODY, "object")
+        self._object_body = self.physics.object_body
         #: farthest point (m) of the object's collision geoms (hulls) from its body origin, with
         #: their margins; known from the object model alone (no pose).
-        self.hull_radius = self._hull_radius()
+        self.hull_radius = collision_radius(model, self._object_body)
         #: radius (m) of the contact ball about the object body's origin (batching only).
         tip_margin = float(model.geom_margin[self._tip])
         self.contact_radius = self.hull_radius + self.tip_radius + tip_margin
         self._scratch = mujoco.MjData(model)  # tip overlap tests of a blocked start
-
-    def _hull_radius(self) -> float:
-        """Farthest vertex (m) of the object's collision geoms from its body origin + margin."""
-        m, reach = self.model, 0.0
-        for g in np.flatnonzero(m.geom_bodyid == self._object_body):
-            if not (m.geom_contype[g] or m.geom_conaffinity[g]):
-                continue
-            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
-                mesh = m.geom_dataid[g]
-                start, count = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
-                rot = np.empty(9)
-                mujoco.mju_quat2Mat(rot, m.geom_quat[g])
-                verts = m.mesh_vert[start : start + count] @ rot.reshape(3, 3).T + m.geom_pos[g]
-                extent = float(np.linalg.norm(verts, axis=1).max())
-            else:  # any other primitive: MuJoCo's bounding sphere of the geom
-                extent = float(np.linalg.norm(m.geom_pos[g]) + m.geom_rbound[g])
-            reach = max(reach, extent + float(m.geom_margin[g]))
-        return reach
+        self._reach = static_reach(model, self.physics.finger_body, self.tip_radius + tip_margin)
+        #: switch collisions off in steps where no contact can exist (tests compare with False);
+        #: only where every collision geom but the tip's is static (the windows know them all)
+        self.skip_free_collisions = self._reach is not None
+        self._free = FreeSpace(model, free_model) if free_model and self._reach else None
 
     def set_search_region(self, center: np.ndarray, radius: float) -> None:
         """The ball the robot knows holds the object: ``center`` (3,) world m, ``radius`` m.
@@ -209,17 +196,6 @@ class Probe:
     def search_region(self) -> tuple[np.ndarray, float]:
         """(centre (3,) world m, radius m) as last set (radius inf: all of space)."""
         return self._search_center.copy(), self._search_radius
-
-    def _contact_force(self) -> tuple[float, int]:
-        """Summed normal force (N) of the tip's contacts and the index of the largest one."""
-        total, best, best_force = 0.0, -1, -1.0
-        for i in range(self.data.ncon):
-            mujoco.mj_contactForce(self.model, self.data, i, self._force6)
-            force = self._force6[0]
-            total += force
-            if force > best_force:
-                best, best_force = i, force
-        return total, best
 
     def _surface_point(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Object surface point (3,) and outward normal (3,) of contact ``i``."""
@@ -275,34 +251,74 @@ class Probe:
         touch (the chunks stop there), e.g. to render a video frame; it must not change the physics.
         Raises RuntimeError if MuJoCo raised a warning (unstable or overfull simulation)."""
         model, data, s = self.model, self.data, self.settings
-        back, (s_in, s_end), (c_in, c_out) = self._place(origin, direction)
+        back, search, windows = self._place(origin, direction)
         dt, limit = float(model.opt.timestep), self.travel_limit
         # Far more steps than any touch needs (approach at probe_speed, retract, settling).
         budget = int(4.0 * limit * (1 / s.probe_speed + 1 / s.approach_speed) / dt) + 1000
-        next_frame = 0.0 if on_frame is not None else math.inf
-        steps, peak, point, normal = 0, 0.0, None, None
-        qpos, act, ctrl = data.qpos, data.act, data.ctrl
+        if self._free is not None:
+            self._free.reset()  # clears its warnings
+        state = {"steps": 0, "next_frame": 0.0 if on_frame is not None else math.inf}
 
-        def advance(n: int) -> None:
-            nonlocal next_frame, steps
+        def advance(n: int, collide: bool, settle: float = 0.0) -> None:
             if on_frame is not None:
-                if data.time >= next_frame - 1e-9:
+                if data.time >= state["next_frame"] - 1e-9:
                     on_frame()
-                    next_frame += frame_dt
-                n = min(n, max(1, int((next_frame - data.time) / dt + 1e-6)))
-            mujoco.mj_step(model, data, n)
-            steps += n
-            if steps > budget:
+                    state["next_frame"] += frame_dt
+                n = min(n, max(1, int((state["next_frame"] - data.time) / dt + 1e-6)))
+            free = not collide and on_frame is None and self.skip_free_collisions and self._free
+            if free and settle:  # the rest of the retract (setpoint step ``settle`` m)
+                n = self._free.retract(data, settle, _SETTLE_TOL, budget - state["steps"])
+            elif free and n >= _FREE_MIN:
+                self._free.step(data, n)
+            else:
+                self._set_collisions(collide)
+                mujoco.mj_step(model, data, n)
+            state["steps"] += n
+            if state["steps"] > budget:
                 raise RuntimeError(
                     f"touch did not finish in {budget} steps; MuJoCo warnings: {_warnings(data)}"
                 )
 
-        # Approach. The decisions (speed, end) depend on the setpoint act[0] only, and a chunk
-        # ends at or before the step at which the setpoint crosses the next threshold, so every
-        # step gets the ctrl of single stepping.
+        try:
+            peak, point, normal = self._approach(advance, search, windows)
+            travel = self.physics.travel() - back if back else self.physics.travel()  # from origin
+            self._retract(advance, windows)
+        finally:
+            self._set_collisions(True)
+        if on_frame is not None:
+            on_frame()
+        for d in (data, self._free.data) if self._free is not None else (data,):
+            if d.warning.number.any():  # e.g. unstable: MuJoCo reset the data and went on
+                raise RuntimeError(f"MuJoCo warning during a touch: {_warnings(d)}")
+
+        contact = peak >= s.force_threshold
+        point, normal = (point, normal) if contact else (np.full(3, np.nan),) * 2
+        return TouchResult(contact, point, normal, float(peak), travel, float(data.time),
+                           state["steps"])  # fmt: skip
+
+    def _set_collisions(self, on: bool) -> None:
+        """MuJoCo's collision detection on or off (``mjDSBL_CONTACT``; off: no contact possible)."""
+        flags = self.model.opt.disableflags
+        off = flags & _CONTACT_BIT
+        if on and off:
+            self.model.opt.disableflags = flags & ~_CONTACT_BIT
+        elif not on and not off and self.skip_free_collisions:
+            self.model.opt.disableflags = flags | _CONTACT_BIT
+
+    def _approach(self, advance, search, windows) -> tuple[float, object, object]:
+        """Approach phase of :meth:`touch`: (peak force N, point (3,) | None, normal (3,) | None).
+
+        The decisions (speed, end) depend on the setpoint act[0] only, and a chunk ends at or
+        before the step at which the setpoint crosses the next threshold, so every step gets the
+        ctrl of single stepping."""
+        data, s, limit = self.data, self.settings, self.travel_limit
+        dt = float(self.model.opt.timestep)
+        ph = self.physics
+        (s_in, s_end), qpos, act, ctrl = search, ph.qpos, ph.act, ph.ctrl
+        peak, point, normal, k = 0.0, None, None, 0
         while True:
-            if data.ncon:  # MuJoCo's contacts of the tip with the hulls
-                force, best = self._contact_force()
+            if data.ncon:  # MuJoCo's contacts: the tip's are read
+                force, best = self.physics.touch_force()
                 if force > peak:
                     peak = force
                     point, normal = self._surface_point(best)
@@ -314,57 +330,59 @@ class Probe:
                 if qpos[0] >= limit - _SETTLE_TOL:
                     break
                 ctrl[0] = 0.0
-                advance(1)
+                advance(1, True)
                 continue
             speed = s.probe_speed if act[0] >= s_in else s.approach_speed
             ctrl[0] = speed
-            # The finger (behind its setpoint) can touch only while inside the contact ball.
-            if c_in - _GUARD <= act[0] and qpos[0] <= c_out + _GUARD:
-                advance(1)  # contact possible: read the contacts after every step
+            while k < len(windows) and qpos[0] > windows[k][1]:
+                k += 1  # the finger (behind its setpoint) is past that window
+            if k < len(windows) and windows[k][0] <= act[0]:
+                advance(1, True)  # contact possible: read the contacts after every step
                 continue
             # No contact can exist before the setpoint reaches the next threshold.
-            ahead = [b for b in (s_in, c_in - _GUARD, s_end, limit) if b > act[0]]
-            advance(max(int((min(ahead) - act[0]) / (speed * dt)), 1))
-        travel = float(qpos[0]) - back if back else float(qpos[0])  # from the ray origin
+            nxt = windows[k][0] if k < len(windows) else math.inf
+            ahead = [b for b in (s_in, nxt, s_end, limit) if b > act[0]]
+            advance(max(int((min(ahead) - act[0]) / (speed * dt)), 1), False)
+        return peak, point, normal
 
-        # Retract.
-        ctrl[0] = -s.approach_speed
+    def _retract(self, advance, windows) -> None:
+        """Retract phase of :meth:`touch`: the setpoint back to 0, the finger within
+        ``_SETTLE_TOL`` of it. Collisions stay on until the finger is clear of every window at
+        or below its travel (it only moves back)."""
+        speed = self.settings.approach_speed
+        dt = float(self.model.opt.timestep)
+        qpos, act = self.physics.qpos, self.physics.act
+        self.physics.ctrl[0] = -speed
         while act[0] > 0.0 or qpos[0] > _SETTLE_TOL:
-            n = int(act[0] / (s.approach_speed * dt)) if act[0] > 0.0 else 1
-            advance(max(n, 1))
-        if on_frame is not None:
-            on_frame()
-        if data.warning.number.any():  # e.g. unstable: MuJoCo reset the data and went on
-            raise RuntimeError(f"MuJoCo warning during a touch: {_warnings(data)}")
-
-        contact = peak >= s.force_threshold
-        point, normal = (point, normal) if contact else (np.full(3, np.nan),) * 2
-        return TouchResult(contact, point, normal, float(peak), travel, float(data.time), steps)
+            n = max(int(act[0] / (speed * dt)) if act[0] > 0.0 else 1, 1)
+            if any(lo <= qpos[0] and hi >= _BEHIND for lo, hi in windows):
+                advance(1, True)
+            else:
+                advance(n, False, speed * dt)
 
     def _place(
         self, origin: np.ndarray, direction: np.ndarray
-    ) -> tuple[float, tuple[float, float], tuple[float, float]]:
+    ) -> tuple[float, tuple[float, float], list[tuple[float, float]]]:
         """Reset the data and place the base for a touch along the unit ``direction``: at
         ``origin``, or ``back`` m behind it for a blocked start. Returns ``back`` and, in travel
         from the base (m), the setpoint interval of the search region ``(s_in, s_end)`` and the
-        tip centre's interval in the contact ball ``(c_in, c_out)``."""
+        windows of tip-centre travel where a contact is possible (``_GUARD`` included)."""
         back = self.start_offset(origin, direction)
         if back:  # blocked start: the base goes where the finger can be
             origin = origin - back * direction
         mujoco.mj_resetData(self.model, self.data)
-        self.data.mocap_pos[self._mocap] = origin
-        mujoco.mju_quatZ2Vec(self.data.mocap_quat[self._mocap], direction)
+        self.physics.place_base(origin, direction)
         # What the robot knows: the search region (setpoint travel where it is slow, and where it
         # ends: once the finger, lagging by _lag, has left the region; 0 if the ray misses it).
-        search = _ball_interval(
+        search = ball_interval(
             origin, direction, self._search_center,
             self._search_radius + self.tip_radius + self.settings.standoff,
         )  # fmt: skip
         s_in, s_end = (search[0], search[1] + self._lag) if search else (0.0, 0.0)
-        # Batching only: travel of the tip centre inside the contact ball (none: inf, inf).
-        center = self.model.body_pos[self._object_body]
-        ball = _ball_interval(origin, direction, center, self.contact_radius)
-        return back, (s_in, s_end), ball if ball else (math.inf, math.inf)
+        # Batching only: where the tip centre can touch a hull (true geometry).
+        if self._reach is None:  # a moving body besides the finger: contacts possible anywhere
+            return back, (s_in, s_end), [(-math.inf, math.inf)]
+        return back, (s_in, s_end), merge(self._reach.intervals(origin, direction), _GUARD)
 
 
 def _warnings(data: mujoco.MjData) -> str:

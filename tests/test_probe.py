@@ -9,7 +9,14 @@ import trimesh
 
 from envs.objects import ObjectAsset, resolve_object
 from envs.probe import _GUARD, Probe, ProbeSettings
-from envs.scene import SceneConfig, build_scene, compile_scene
+from envs.scene import (
+    OBJECT_BODY,
+    PROBE_TIP,
+    SceneConfig,
+    build_free_scene,
+    build_scene,
+    compile_scene,
+)
 
 HALF = 0.05  # m, half side of the test cube
 RANGE = 0.05  # m, prior translation range per axis for the search-region tests
@@ -38,7 +45,7 @@ def make_probe(asset, settings=None, center=(0.0, 0.0, 0.0), slack=0.0, **config
     cfg = SceneConfig(**config)
     model = compile_scene(build_scene(asset, cfg))
     data = mujoco.MjData(model)
-    probe = Probe(model, data, settings)
+    probe = Probe(model, data, settings, compile_scene(build_free_scene(cfg)))
     radius = np.linalg.norm(asset.reference_mesh.vertices, axis=1).max()
     probe.set_search_region(np.asarray(center, float), float(radius + slack))
     return probe, model, data, cfg
@@ -46,7 +53,7 @@ def make_probe(asset, settings=None, center=(0.0, 0.0, 0.0), slack=0.0, **config
 
 def set_true_position(model, position):
     """Move the (static) object body to ``position`` (3,) m, as the env does at reset."""
-    model.body_pos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")] = position
+    model.body_pos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)] = position
 
 
 @pytest.fixture(scope="module")
@@ -264,7 +271,7 @@ def test_scene_parts_are_named_and_classed(box_probe):
     ):
         names = [mujoco.mj_id2name(model, kind, i) for i in range(count)]
         assert all(names) and len(set(names)) == count, (kind, names)
-    assert model.ncam >= 1 and model.nsensor >= 1
+    assert model.ncam >= 1 and model.nsensor == 0 and model.nsite == 0  # nothing unused
     for i in range(model.ngeom):
         name = mujoco.mj_id2name(model, obj.mjOBJ_GEOM, i)
         collides = model.geom_contype[i] or model.geom_conaffinity[i]
@@ -274,7 +281,7 @@ def test_scene_parts_are_named_and_classed(box_probe):
         for i in range(model.ngeom)
         if model.geom_contype[i]
     }
-    assert colliding == {"probe_tip", "object_collision_00"}
+    assert colliding == {PROBE_TIP, "object/collision_000"}
     assert np.all(model.opt.gravity == 0.0)
 
 
@@ -312,3 +319,29 @@ def test_blocked_start_meets_the_face_behind_the_origin(box_probe, origin, direc
     slow = probe.touch(origin, direction, lambda: None, model.opt.timestep)
     for field in dataclasses.fields(res):
         assert np.array_equal(getattr(res, field.name), getattr(slow, field.name)), field.name
+
+
+@pytest.mark.parametrize("name", ["bunny", "bracket"])
+def test_switching_collisions_off_where_no_contact_can_exist_changes_nothing(name):
+    """Where the reach windows (k-DOPs of the hulls pushed out by the tip radius) rule a contact
+    out, collision detection is off and the chunks run in the probe-only model; with collisions
+    always on in the scene, every touch (into the object, past it, blocked starts) is the same,
+    bit for bit."""
+    asset = resolve_object(name)
+    fast, model, _, _ = make_probe(asset, center=(0.01, -0.02, 0.01), slack=0.1)
+    exact = Probe(model, mujoco.MjData(model), fast.settings)
+    exact.set_search_region(*fast.search_region)
+    exact.skip_free_collisions = False
+    rng = np.random.default_rng(3)
+    contacts = 0
+    for i in range(60):
+        direction = unit(rng.normal(size=3))
+        scale = 0.02 if i % 6 == 0 else 0.3  # some origins inside the object: blocked starts
+        origin = -scale * direction + np.cross(direction, rng.uniform(-0.06, 0.06, 3))
+        a, b = fast.touch(origin, direction), exact.touch(origin, direction)
+        for field in dataclasses.fields(a):
+            assert np.array_equal(getattr(a, field.name), getattr(b, field.name), equal_nan=True)
+        contacts += a.contact
+        assert model.opt.disableflags == 0  # switched back on after every touch
+    assert 20 < contacts < 60
+    assert fast._free is not None and exact._free is None
