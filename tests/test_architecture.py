@@ -103,9 +103,6 @@ def test_agent_side_never_imports_the_simulator_even_lazily():
             assert {"agents", "tiqf"}.isdisjoint(_foreign(path)), name
 
 
-@pytest.mark.xfail(
-    strict=True, reason="envs.asset_pipeline <-> envs.objects: removed on branch envs-model"
-)
 def test_no_import_cycles():
     graph = _graph()
     state: dict[str, int] = {}  # 1: on the current path, 2: done
@@ -125,3 +122,19 @@ def test_no_import_cycles():
     for node in sorted(graph):
         if node not in state:
             visit(node, [node])
+
+
+def test_every_file_under_400_lines_and_every_function_under_80():
+    """The house rule: one concept per module, small functions (scripts and tests included)."""
+    too_long = []
+    for folder in (*PACKAGES, "scripts", "tests", "docs"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            text = path.read_text()
+            if len(text.splitlines()) >= 400:
+                too_long.append(f"{path.relative_to(ROOT)}: {len(text.splitlines())} lines")
+            for node in ast.walk(ast.parse(text)):
+                if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                    n = node.end_lineno - node.lineno + 1
+                    if n > 80:
+                        too_long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}: {n}")
+    assert not too_long, too_long

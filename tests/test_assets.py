@@ -1,7 +1,9 @@
 """Asset pipeline (envs.asset_pipeline) and object resolution (envs.objects).
 
-The pipeline runs on a small torus (genus 1: no single convex hull fits it); the 25-second
-bunny decomposition is not run here, the committed bunny assets are loaded instead.
+The pipeline runs on a small torus (genus 1: no single convex hull fits it) three times: the
+module's build (``torus_dir``), the cache build (compared with it byte for byte: deterministic)
+and the CLI's; the 25-second bunny decomposition is not run here, the committed bunny assets are
+loaded instead.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ from envs.asset_pipeline import (
     repair_watertight,
 )
 from envs.objects import ObjectAsset, bundled_objects, load_asset_dir, resolve_object
+
+pytestmark = pytest.mark.slow
 
 
 def _torus() -> trimesh.Trimesh:
@@ -95,19 +99,17 @@ def test_hull_union_approximates_reference(torus_dir):
     assert stats["miss_fraction"] < 0.01
 
 
-def test_pipeline_is_deterministic(torus_file, torus_dir, tmp_path):
-    again = build_object_assets(torus_file, "torus", tmp_path, seed=0)
-    files = sorted(p.name for p in torus_dir.iterdir())
-    assert files == sorted(p.name for p in again.iterdir())
-    match, mismatch, errors = filecmp.cmpfiles(torus_dir, again, files, shallow=False)
-    assert mismatch == [] and errors == [] and len(match) == len(files)
-
-
-def test_resolve_mesh_path_builds_once_into_cache(torus_file, torus_dir, tmp_path, monkeypatch):
+def test_resolve_builds_once_into_cache_and_deterministically(
+    torus_file, torus_dir, tmp_path, monkeypatch
+):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    first = resolve_object(torus_file)
+    first = resolve_object(torus_file)  # builds: the pipeline's second run on the torus
     assert first.directory.is_relative_to(tmp_path)
     assert first.meta == json.loads((torus_dir / "meta.json").read_text())
+    files = sorted(p.name for p in torus_dir.iterdir())  # deterministic: the same bytes
+    assert files == sorted(p.name for p in first.directory.iterdir())
+    match, mismatch, errors = filecmp.cmpfiles(torus_dir, first.directory, files, shallow=False)
+    assert mismatch == [] and errors == [] and len(match) == len(files)
     stamp = (first.directory / "meta.json").stat().st_mtime_ns
     second = resolve_object(str(torus_file))
     assert second.directory == first.directory

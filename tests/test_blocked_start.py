@@ -39,6 +39,7 @@ def surface_distance(mesh, T, world_points):
     return trimesh.proximity.closest_point(mesh, local)[1]
 
 
+@pytest.mark.slow
 def test_sampled_actions_all_execute(env):
     """10^4 actions sampled from the seeded action space, a reset every 30: no exception."""
     env.action_space.seed(0)

@@ -158,6 +158,7 @@ def test_contacts_lie_on_the_true_surface(env):
     assert np.all(np.abs(err.mean(axis=0)) < 0.003)
 
 
+@pytest.mark.slow
 def test_misses_are_normal_steps(env):
     _, info = env.reset(seed=3)
     R = pose_matrix(info["object_pose"])[:3, :3]
@@ -284,6 +285,7 @@ def test_pickle_rebuilds_the_env(env):
     clone.close()
 
 
+@pytest.mark.slow
 def test_async_vector_env_with_spawn(env):
     make = functools.partial(gymnasium.make, "envs:TactilePose-v0")
     vec = gymnasium.vector.AsyncVectorEnv([make, make], context="spawn")

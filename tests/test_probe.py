@@ -234,6 +234,7 @@ def test_speed_above_the_drive_limit_is_rejected(box_asset):
         make_probe(box_asset, settings=ProbeSettings(approach_speed=2.0), max_speed=1.0)
 
 
+@pytest.mark.slow
 def test_bunny_contacts_touch_the_collision_hulls():
     """On the bunny, every contact point lies on the surface of the union of the hulls."""
     asset = resolve_object("bunny")
