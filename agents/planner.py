@@ -33,6 +33,7 @@ from trimesh.ray.ray_pyembree import RayMeshIntersector
 from tiqf import quaternion
 from tiqf.divergences import CRITERIA
 from tiqf.measurement import tangent_basis
+from tiqf.quaternion import align_signs
 
 
 class RayCaster:
@@ -249,12 +250,6 @@ def drop_edge_hits(
         hits[part[~ok]] = np.nan
         if ok.any():
             return
-
-
-def align_signs(means: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Flip quaternions (C, 4) onto the hemisphere of ``reference`` (4,): q, −q are one rotation."""
-    sign = np.where(means @ reference < 0.0, -1.0, 1.0)  # (C,)
-    return means * sign[:, None]
 
 
 def score_posteriors(

@@ -99,6 +99,8 @@ def test_diameter_and_success():
         (lambda: metrics.adi(np.eye(3), np.eye(4), np.zeros((5, 3))), "(3, 3)"),
         (lambda: metrics.adi(np.eye(4), 2 * np.eye(4), np.zeros((5, 3))), "last row"),
         (lambda: metrics.adi(np.eye(4), np.eye(4), np.full((2, 3), np.nan)), "finite"),
+        (lambda: metrics.add(np.eye(4), np.eye(4), np.ones((5, 3), bool)), "bool"),
+        (lambda: metrics.object_diameter(np.zeros(3)), "(3,)"),
         (
             lambda: metrics.adi(
                 np.eye(4), np.eye(4), np.zeros((5, 3)), tree=cKDTree(np.ones((4, 3)))

@@ -121,3 +121,19 @@ def test_pose_round_trip():
 def test_bad_input_raises_value_error_naming_it(call, text):
     with pytest.raises(ValueError, match=re.escape(text)):
         call()
+
+
+def test_align_signs_and_the_unchecked_hot_paths():
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(20, 4))
+    ref = unit(rng.normal(size=4))
+    out = Q.align_signs(q, ref)
+    assert np.all(out @ ref >= 0) and np.array_equal(np.abs(out), np.abs(q))
+    with pytest.raises(ValueError, match=re.escape("(5, 3)")):
+        Q.align_signs(np.zeros((5, 3)), ref)
+    with pytest.raises(ValueError, match=re.escape("means (C, 4) and reference (4,)")):
+        Q.align_signs(ref, ref)
+    u = q / np.linalg.norm(q, axis=1, keepdims=True)
+    np.testing.assert_array_equal(Q.fast_left_matrix(u), Q.left_matrix(u))
+    np.testing.assert_allclose(Q.fast_multiply(u, u[::-1]), Q.multiply(u, u[::-1]), atol=1e-15)
+    np.testing.assert_allclose(Q.fast_rotation_matrices(u), Q.to_matrix(u), atol=1e-15)

@@ -8,7 +8,7 @@ import pytest
 from _bunny_points import bunny_points, random_offset, random_rotation, touch_trial
 from scipy.spatial import cKDTree
 
-from tiqf import TIQF, metrics, rho_from_noise
+from tiqf import TIQF, kalman, metrics, rho_from_noise
 from tiqf import quaternion as Q
 from tiqf.measurement import (
     embed_covariance,
@@ -75,13 +75,14 @@ def test_covariance_bounded_symmetric_pd_over_1e4_kalman_updates():
     """The ICP-loop recurrence (stacked update from Σ0, normalization, Choukroun point carried)."""
     f = make_filter(noise_std=0.005)
     rng = np.random.default_rng(2)
-    x, cov_t, radial = f.mean[None], f._belief.cov_t, f._belief.radial
+    x, cov_t, radial = f.mean[None], f.tangent_cov[None], f._belief.radial
     pairs = [rng.normal(size=(1, 30, 3)) * 0.05 for _ in range(4)]
     pairs += [np.zeros((1, 5, 3)), np.outer(np.linspace(-1, 1, 6), [0.02, 0.01, 0])[None]]
     for step in range(10_000):
         b = pairs[step % len(pairs)]
         a = b @ random_rotation(rng).T * (step % 3 == 0) + b * (step % 3 != 0)
-        x, info_t, cov_t = f._kalman(a, b, x, cov_t, radial)
+        new = kalman.update(a, b, x, cov_t, radial, f.pair_var, f.sigma0)
+        x, cov_t = new.x, new.P
         radial = np.trace(cov_t, axis1=1, axis2=2) / 3
         if step % 97 == 0 or step > 9_990:
             cov = embed_covariance(x[0], cov_t[0], radial[0])
@@ -134,9 +135,9 @@ def test_information_counts_each_point_once():
     matched = MODEL[cKDTree(MODEL).query((pts - T[:3, 3]) @ T[:3, :3])[1]]
     H = pseudo_measurement(pts - pts.mean(0), matched - matched.mean(0))  # world-frame pairs
     B = tangent_basis(x)
-    W = B @ np.linalg.inv(tangent_noise(f.pair_var, f._belief.cov_t[0], f._belief.radial[0])) @ B.T
+    W = B @ np.linalg.inv(tangent_noise(f.pair_var, f.tangent_cov, f._belief.radial[0])) @ B.T
     info = np.eye(4) / f.sigma0 + np.einsum("nki,kl,nlj->ij", H, W, H)
-    np.testing.assert_allclose(f._belief.info_t[0], B.T @ info @ B, rtol=2e-2)
+    np.testing.assert_allclose(f._belief.P_inv[0], B.T @ info @ B, rtol=2e-2)
     np.testing.assert_allclose(tangent_block(x, f.cov), np.linalg.inv(B.T @ info @ B), rtol=2e-2)
 
 

@@ -17,7 +17,7 @@ Choices made here, and why (docs/math.md §2.4-§2.7):
 * **No double counting.** Every correspondence iteration, and every ``update``, restarts the Kalman
   update from the prior covariance Σ0 = σ0·I (centred at the latest estimate: with σ0 = 1e4 the
   prior mean has no weight) and fuses the N pairs once, as one stacked measurement, in information
-  form (a 4x4 solve instead of the equivalent 4N x 4N gain of eq. 9-11).
+  form (a 4x4 solve instead of the equivalent 3N x 3N inverse of S, :mod:`tiqf.kalman`).
 * **Norm.** H is skew-symmetric, so nothing measures ‖x‖ and the z = 0 pseudo-measurement shrinks
   x (‖x‖ ~ 1e-6 after a stacked update); the paper's Σ/‖x‖² (eq. 13) then explodes. The mean is
   normalized (eq. 13); the covariance is kept in the tangent space of the unit sphere at x̄ (the
@@ -25,26 +25,8 @@ Choices made here, and why (docs/math.md §2.4-§2.7):
   mean tangent variance. So Σ̄ stays finite, symmetric and positive definite, equals Σ0 before any
   measurement and stays bounded over 10⁴ updates (tested). The component of Σh along x̄ is
   projected out: Hx̄ ⟂ x̄ for a skew H, so it carries no information.
-* **Choukroun noise** (eq. 12) is evaluated at the belief of the previous iteration, so Σh and Σ̄
-  converge with the pose (a fresh Σ0 = 1e4·I inflates Σh ~3e4-fold; two or three iterations later
-  it is within 1 % of ρ/8). Iterations stop once no point moves by more than ``tolerance`` and the
-  radial variance changed by < 1 %.
-* **Restarts.** Plain nearest-neighbour ICP from ±30°/±50 mm stops in a local minimum in ~10 % of
-  trials with 30 bunny points. When the RMS residual exceeds ``restart_trigger`` times the expected
-  one, sqrt(ρ/8 + 1.4 h²), and N >= ``restart_min_points``, hypotheses rotated by ``restart_deg``
-  about ±x, ±y, ±z (about the data centroid) from the estimate and from the prior run vectorized
-  for ``prune_after`` iterations; the lowest-residual one continues and replaces the estimate if it
-  ends with a lower residual. Measured on the bunny (20 000 model samples, 100 trials, ±30°/±50 mm),
-  median ADI and share under 1 cm, plain -> with restarts: 30 points, 1 mm noise: 3.0 -> 2.3 mm,
-  91 -> 100 %; the same in chunks of 5: 2.5 -> 2.0 mm, 85 -> 99 %; 5 mm noise, one touch at a time:
-  30 points 4.2 -> 3.6 mm, 81 -> 99 %; 15 points 7.7 -> 5.0 mm, 63 -> 89 %. Noise-free, 300 points:
-  median rotation error 0.28° (p90 0.5°) either way. Closest points on the local tangent plane
-  instead of the nearest sample were tried: more accurate noise-free (0.05°) but ~50 instead of ~30
-  iterations and no better at 5 mm, so not kept.
-* **Penalty.** An optional ``penalty(poses (K, 4, 4)) -> (K,) m²`` adds evidence the residual
-  lacks (the agents use it for what the probe rays showed, see :mod:`agents.consistency`):
-  hypotheses are compared (pruning, final choice) by residual + penalty, and restarts also run
-  whenever the estimate's penalty is > 0. Without it the filter behaves exactly as above.
+* **Registration** (correspondences, restarts, the optional penalty): :mod:`tiqf.registration`;
+  the Kalman step in filterpy's symbols: :mod:`tiqf.kalman`.
 * **Pose samples.** Planners that want an expectation over pose uncertainty draw poses from the
   public belief (:attr:`TIQF.mean`, :attr:`TIQF.cov`, :attr:`TIQF.pose`, :attr:`TIQF.points`),
   e.g. :func:`agents.planner.sample_poses`; the filter itself never samples.
@@ -57,28 +39,15 @@ Every divergence between a lookahead posterior and the current belief is unchang
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from tiqf import quaternion
-from tiqf.measurement import (
-    embed_covariance,
-    fast_multiply,
-    fast_rotation_matrices,
-    inv3,
-    pseudo_measurement,
-    skew,
-    sym3_inv,
-    tangent_basis,
-    tangent_noise,
-)
+from tiqf import kalman, quaternion
+from tiqf.measurement import embed_covariance, skew, sym3_inv, tangent_noise
+from tiqf.quaternion import fast_rotation_matrices
+from tiqf.registration import Hypotheses, Registration, restart_rotations
 from tiqf.validation import check_finite_result, check_plausible, check_points, point_range
-
-_E0 = np.array([[1.0], [0.0], [0.0], [0.0]])  # identity quaternion (column)
-# Rows 1-3 of the body-frame H (eq. 7): [s_ji - o_ji | [s_ji + o_ji]×] = [s_ji, o_ji] @ _JAC
-_JAC = pseudo_measurement(np.eye(6)[:, :3], np.eye(6)[:, 3:])[:, 1:, :].reshape(6, 12)
 
 
 def rho_from_noise(noise_std: float) -> float:
@@ -89,33 +58,6 @@ def rho_from_noise(noise_std: float) -> float:
     if not (np.isfinite(noise_std) and noise_std >= 0.0):
         raise ValueError(f"noise_std must be a finite standard deviation >= 0 m, got {noise_std!r}")
     return 8.0 * float(noise_std) ** 2  # ρ/4 = 2σ²
-
-
-def _restart_rotations(angle_deg: float, count: int) -> np.ndarray:
-    """Quaternions (count, 4) about +x, -x, +y, -y, +z, -z: rings of 6 up to ``angle_deg``.
-
-    With ``count`` = 6r the rings are at angle_deg/r, 2 angle_deg/r, ..., angle_deg.
-    """
-    rings = max(1, -(-count // 6))
-    axes = np.tile(np.vstack([np.eye(3), -np.eye(3)])[[0, 3, 1, 4, 2, 5]], (rings, 1))[:count]
-    half = 0.5 * np.deg2rad(angle_deg) * (1 + np.arange(count) // 6)[:, None] / rings
-    return np.concatenate([np.cos(half), np.sin(half) * axes], axis=1)
-
-
-class _State(NamedTuple):
-    """Beliefs of K hypotheses: x (K, 4), t (K, 3) m, tangent covariance and information (K, 3, 3),
-    radial variance (K,), correspondence centroid ō (K, 3) m, mean squared residual (K,) m²."""
-
-    x: np.ndarray
-    t: np.ndarray
-    cov_t: np.ndarray
-    info_t: np.ndarray
-    radial: np.ndarray
-    o_bar: np.ndarray
-    cost: np.ndarray
-
-    def take(self, keep: list[int]) -> _State:
-        return _State(*(v[keep] for v in self))
 
 
 class TIQF:
@@ -156,11 +98,7 @@ class TIQF:
         restart_trigger: float = 1.0,
         penalty: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
-        model = np.asarray(model_points, dtype=np.float64)
-        if model.ndim != 2 or model.shape[1] != 3 or len(model) < 3:
-            raise ValueError(f"model_points must have shape (M >= 3, 3), got shape {model.shape}")
-        if not np.all(np.isfinite(model)):
-            raise ValueError("model_points must be finite, got non-finite values")
+        model = check_points(model_points, "model_points", min_rows=3, single=False)
         if rho is not None and noise_std is not None:
             raise ValueError(f"give rho or noise_std, not both; got rho={rho!r}, {noise_std=!r}")
         rho = rho_from_noise(0.005 if noise_std is None else noise_std) if rho is None else rho
@@ -190,13 +128,13 @@ class TIQF:
         self.rho, self.sigma0 = float(rho), float(sigma0)
         self.pair_var = self.rho / 8.0 + 0.47 * spacing**2  # σ² + E[d²]/3 per axis (m²)
         self.expected_residual = float(np.sqrt(self.rho / 8.0 + 1.4 * spacing**2))  # RMS (m)
-        self.max_iterations, self.tolerance = int(max_iterations), float(tolerance)
-        self.prune_after, self.restart_min_points = int(prune_after), int(restart_min_points)
-        self.restart_trigger = float(restart_trigger)
         if penalty is not None and not callable(penalty):
             raise ValueError(f"penalty must be callable or None, got {penalty!r}")
-        self.penalty = penalty
-        self._restarts = _restart_rotations(restart_deg, int(restarts))  # (restarts, 4)
+        self.registration = Registration(
+            model, self._tree, self.pair_var, self.sigma0, self.expected_residual,
+            int(max_iterations), float(tolerance), restart_rotations(restart_deg, int(restarts)),
+            int(prune_after), int(restart_min_points), float(restart_trigger), penalty,
+        )  # fmt: skip
         self.reset(init_pose)
 
     # ------------------------------------------------------------------ state
@@ -204,11 +142,8 @@ class TIQF:
         """New episode from the prior (4, 4) T_world_object: drop all points, keep the KD-tree."""
         T = quaternion.check_transform(init_pose, "init_pose")
         self.prior = T.copy()
-        self._prior = _State(
-            quaternion.from_matrix(T[:3, :3])[None], T[None, :3, 3].copy(),
-            self.sigma0 * np.eye(3)[None], np.eye(3)[None] / self.sigma0,  # Σ0 = σ0 I
-            np.array([self.sigma0]), np.zeros((1, 3)), np.full(1, np.nan),
-        )  # fmt: skip
+        x0 = quaternion.from_matrix(T[:3, :3])
+        self._prior = Hypotheses.prior(x0, T[:3, 3], self.sigma0)  # Σ0 = σ0 I
         self._belief = self._prior
         self._points = np.empty((0, 3))
         self.iterations = 0  # correspondence iterations of the last update (all hypotheses)
@@ -228,9 +163,32 @@ class TIQF:
 
     @property
     def cov(self) -> np.ndarray:
-        """(4, 4) covariance Σ̄ of x̄: tangent block plus nominal radial variance (symmetric, PD)."""
+        """(4, 4) covariance Σ̄ = B C_t Bᵀ + ν x̄x̄ᵀ of x̄ (symmetric, positive definite).
+
+        Only the tangent block C_t (:attr:`tangent_cov`) is estimated. The fourth eigenvalue, ν
+        along x̄ itself, is a nominal value, tr(C_t)/3 (nothing measures ‖x‖, docs/math.md §2.5);
+        it cancels in every divergence between a lookahead posterior and this belief.
+        """
         b = self._belief
-        return embed_covariance(b.x[0], b.cov_t[0], b.radial[0])
+        return embed_covariance(b.x[0], b.P[0], b.radial[0])
+
+    @property
+    def tangent_cov(self) -> np.ndarray:
+        """(3, 3) covariance C_t of δ, x = x̄ ⊗ (1, δ)/‖·‖ (rad²; δ is half the body-frame rotation
+        vector): the estimated part of :attr:`cov`, C_t = Bᵀ Σ̄ B."""
+        return self._belief.P[0].copy()
+
+    @property
+    def y(self) -> np.ndarray:
+        """(3N,) innovation y = z - H x (m) of the last Kalman step of the estimate (body frame at
+        the estimate before that step; :func:`tiqf.kalman.innovation`). Empty before any update."""
+        return kalman.innovation(self._belief.H[0])
+
+    @property
+    def S(self) -> np.ndarray:
+        """(3N, 3N) innovation covariance S = H P Hᵀ + R (m²) of the same step, P = Σ0
+        (:func:`tiqf.kalman.innovation_covariance`). Empty before any update."""
+        return kalman.innovation_covariance(self._belief.H[0], self._belief.R[0], self.sigma0)
 
     @property
     def points(self) -> np.ndarray:
@@ -257,10 +215,10 @@ class TIQF:
         check_plausible(new, self._belief.t[0], self.point_range, "points")
         S = np.concatenate([self._points, new])
         try:
-            best, iterations = self._register(S)
+            best, iterations = self.registration.register(S, self._belief, self._prior)
         except np.linalg.LinAlgError as err:
             raise ValueError(f"update of {len(new)} points failed: {err}; unchanged") from err
-        check_finite_result("update", x=best.x, t=best.t, cov=best.cov_t, info=best.info_t)
+        check_finite_result("update", x=best.x, t=best.t, cov=best.P, info=best.P_inv)
         self._points, self._belief, self.iterations = S, best, iterations  # commit
         return self.pose
 
@@ -270,11 +228,11 @@ class TIQF:
         A hypothetical touch p is taken at the current estimate, so its correspondence is known:
         o = T̂⁻¹ p. Adding it to the N known points adds the pair sqrt(N/(N+1)) (p - s̄, o - ō) to
         the stacked measurement (the exact change of Σ|s_i - s̄ - R(o_i - ō)|²). Its innovation
-        -H x̄ is exactly zero, so the means do not move and only Σ̄ shrinks. In the tangent basis the
-        pair's H is [[0, 0], [0, [h]×]] with h = 2 sqrt(N/(N+1)) (o - ō), and the Kalman update
-        (eq. 10-11) is applied in information form, Σ'⁻¹ = Σ̄⁻¹ + Hᵀ Σh⁻¹ H (a PD sum: no innovation
-        covariance is inverted), vectorized over C. The radial variance is kept, so it cancels in
-        every divergence against :attr:`cov`.
+        y = -H x̄ is exactly zero, so the means do not move and only Σ̄ shrinks. In the tangent basis
+        the pair's H is [[0, 0], [0, [h]×]] with h = 2 sqrt(N/(N+1)) (o - ō), and the Kalman update
+        is applied in information form, P'⁻¹ = P⁻¹ + Hᵀ R⁻¹ H (:func:`tiqf.kalman.add_pairs`: a
+        PD sum, no S is inverted), vectorized over C. The radial variance is kept, so it cancels
+        in every divergence against :attr:`cov`.
 
         Returns:
             means (C, 4) (all equal to :attr:`mean`), covs (C, 4, 4).
@@ -288,112 +246,9 @@ class TIQF:
         if N == 0:  # a single point forms no pair: the belief is unchanged
             return means, np.repeat(self.cov[None], C, axis=0)
         o = (P - b.t) @ fast_rotation_matrices(b.x)[0]  # o = R̂ᵀ(p - t̂), (C, 3)
-        Hx = skew(2.0 * np.sqrt(N / (N + 1.0)) * (o - b.o_bar))  # tangent block of H, (C, 3, 3)
-        W = inv3(tangent_noise(self.pair_var, b.cov_t, b.radial))  # (Bᵀ Σh B)⁻¹ (eq. 12)
-        info = b.info_t + np.swapaxes(Hx, 1, 2) @ W @ Hx  # Σ'⁻¹ = Σ̄⁻¹ + Hᵀ Σh⁻¹ H
-        covs = embed_covariance(means, sym3_inv(info), np.repeat(b.radial, C))
+        H = skew(2.0 * np.sqrt(N / (N + 1.0)) * (o - b.o_bar))  # tangent block of H, (C, 3, 3)
+        R = tangent_noise(self.pair_var, b.P, b.radial)  # R = Bᵀ Σh B (eq. 12)
+        P_inv = kalman.add_pairs(b.P_inv, H, R)  # P'⁻¹ = P⁻¹ + Hᵀ R⁻¹ H
+        covs = embed_covariance(means, sym3_inv(P_inv), np.repeat(b.radial, C))
         check_finite_result("lookahead", covs=covs)
         return means, covs
-
-    # ------------------------------------------------------------------ registration
-    def _register(self, S: np.ndarray) -> tuple[_State, int]:
-        """ICP of all points S (N, 3) from the belief, with restarts; (best state, iterations)."""
-        s_bar = S.mean(axis=0)
-        a = S - s_bar  # centroid-referenced world pairs (fixed over iterations)
-        best, iterations = self._icp(S, s_bar, a, self._belief)
-        if len(self._restarts) and len(S) >= self.restart_min_points:
-            score = self._score(best)[0]
-            if score > (self.restart_trigger * self.expected_residual) ** 2 or score > best.cost[0]:
-                alt, more = self._icp(S, s_bar, a, self._restart_states(s_bar, best))
-                iterations += more
-                best = alt if self._score(alt)[0] < score else best
-        return best, iterations
-
-    def _restart_states(self, s_bar: np.ndarray, best: _State) -> _State:
-        """The estimate and the prior, each with its restart rotations about the data centroid."""
-        xs, ts = [], []
-        for base in (best, self._prior):
-            c_obj = fast_rotation_matrices(base.x)[0].T @ (
-                s_bar - base.t[0]
-            )  # centroid, object frame
-            xk = np.concatenate([base.x, fast_multiply(np.repeat(base.x, len(self._restarts), 0),
-                                                   self._restarts)])  # fmt: skip
-            xs.append(xk)  # R_k = R P_k (body-frame perturbation) ...
-            ts.append(s_bar - fast_rotation_matrices(xk) @ c_obj)  # ... with R_k c_obj + t_k = s̄
-        K = sum(len(x) for x in xs)
-        cur = self._belief
-        return _State(
-            np.concatenate(xs), np.concatenate(ts), np.repeat(cur.cov_t, K, 0),
-            np.repeat(cur.info_t, K, 0), np.repeat(cur.radial, K), np.zeros((K, 3)), np.zeros(K),
-        )  # fmt: skip
-
-    def _icp(self, S: np.ndarray, s_bar: np.ndarray, a: np.ndarray, state: _State):
-        """Correspondence iterations from K start states; returns (final state, iterations).
-
-        Each iteration: nearest model points under the estimate, one stacked TIQF update from Σ0
-        (:meth:`_kalman`), t = s̄ - R ō (eq. 14). With K > 1 all run ``prune_after`` iterations,
-        then only the lowest-scoring one (residual + penalty) continues to convergence.
-        """
-        N = len(S)
-        x, t, cov_t, info_t, radial, o_bar, cost = state
-        R = fast_rotation_matrices(x)
-        query_prev, radial_prev = None, radial
-        for iteration in range(1, self.max_iterations + 1):
-            query = (S - t[:, None]) @ R  # (K, N, 3) object frame: Rᵀ(s - t)
-            dist, idx = self._tree.query(query.reshape(-1, 3))
-            cost = np.mean(dist.reshape(len(x), N) ** 2, axis=1)  # mean squared residual (m²)
-            idx = idx.reshape(len(x), N)
-            if len(x) > 1 and iteration > self.prune_after:
-                now = _State(x, t, cov_t, info_t, radial, o_bar, cost)
-                keep = [int(np.argmin(self._score(now)))]  # residual + penalty
-                x, R, cov_t, radial, query, cost, idx = (
-                    v[keep] for v in (x, R, cov_t, radial, query, cost, idx)
-                )
-            elif len(x) == 1 and query_prev is not None:
-                settled = abs(radial_prev[0] - radial[0]) <= 1e-2 * radial[0]
-                if settled and np.abs(query - query_prev).max() <= self.tolerance:
-                    break
-            matched = self.model_points[idx]  # nearest model points (K, N, 3)
-            o_bar = matched.mean(axis=1)
-            query_prev, radial_prev = query, radial
-            x, info_t, cov_t = self._kalman(a @ R, matched - o_bar[:, None], x, cov_t, radial)
-            radial = np.trace(cov_t, axis1=1, axis2=2) / 3.0  # nominal radial variance
-            R = fast_rotation_matrices(x)
-            t = s_bar - (R @ o_bar[:, :, None])[..., 0]  # t = s̄ - R ō (eq. 14)
-        final = _State(x, t, cov_t, info_t, radial, o_bar, cost)
-        if len(x) > 1:
-            final = final.take([int(np.argmin(self._score(final)))])
-        return final, iteration
-
-    def _score(self, state: _State) -> np.ndarray:
-        """(K,) hypothesis score, m²: mean squared residual plus :attr:`penalty` of the poses."""
-        if self.penalty is None:
-            return state.cost
-        T = np.repeat(np.eye(4)[None], len(state.x), axis=0)
-        T[:, :3, :3], T[:, :3, 3] = fast_rotation_matrices(state.x), state.t
-        return state.cost + np.asarray(self.penalty(T), dtype=np.float64)
-
-    def _kalman(self, a, b, x, cov_t, radial) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One stacked TIQF update of K hypotheses from Σ0, centred at x̄ = x (K, 4).
-
-        Done in each hypothesis' body frame, where x̄ is the identity e0: the pairs s_ji become
-        R̄ᵀ s_ji, Σ0 = σ0·I is unchanged, and the new estimate is x̄ ⊗ y.
-
-        Args:
-            a: (K, N, 3) body-frame world pairs R̄ᵀ(s_i - s̄) (m); b: (K, N, 3) pairs o_i - ō (m).
-            x, cov_t, radial: belief (K, 4), (K, 3, 3), (K,) at which Σh is evaluated (eq. 12).
-        Returns:
-            new x̄ (K, 4), tangent information and covariance (K, 3, 3) at the new x̄.
-        """
-        K, N = b.shape[:2]
-        J = (np.concatenate([a, b], axis=-1) @ _JAC).reshape(K, N, 3, 4)  # H rows 1-3 (eq. 7)
-        W = inv3(tangent_noise(self.pair_var, cov_t, radial))  # (Bᵀ Σh B)⁻¹ (eq. 12)
-        WJ = (W[:, None] @ J).reshape(K, 3 * N, 4)
-        info = np.swapaxes(J.reshape(K, 3 * N, 4), 1, 2) @ WJ  # Σ Hᵀ Σh⁻¹ H, row along x̄ dropped
-        info += np.eye(4) / self.sigma0  # Σ⁻¹ = Σ0⁻¹ + Σ Hᵀ Σh⁻¹ H (eq. 10-11, information form)
-        y = np.linalg.solve(info, np.broadcast_to(_E0 / self.sigma0, (K, 4, 1)))[..., 0]  # eq. 9
-        y /= np.linalg.norm(y, axis=-1, keepdims=True)  # x / ‖x‖ (eq. 13); y·e0 > 0 always
-        B = tangent_basis(y)  # tangent basis at y, (K, 4, 3)
-        info_t = np.swapaxes(B, 1, 2) @ info @ B  # information on the tangent space
-        info_t = 0.5 * (info_t + np.swapaxes(info_t, 1, 2))
-        return fast_multiply(x, y), info_t, inv3(info_t)  # x̄ ⊗ y; tangent block of Σ̄

@@ -18,14 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tiqf.quaternion import left_matrix, right_matrix
-
-# Constant tensors that turn the hot-path quaternion algebra into one matmul each.
-L_TENSOR = left_matrix(np.eye(4))  # (4, 4, 4): L(x) = Σ_a x_a L(e_a)
-_MUL = L_TENSOR.transpose(0, 2, 1).reshape(16, 4)  # x ⊗ y = (x yᵀ).ravel() @ _MUL
-_ROT = np.einsum(  # (16, 9): R(x) = (x xᵀ).ravel() @ _ROT, from x ⊗ ṽ ⊗ x* = L(x) R(x)ᵀ ṽ
-    "aij,bkj->abik", L_TENSOR, right_matrix(np.eye(4))
-)[:, :, 1:, 1:].reshape(16, 9)
+from tiqf.quaternion import left_matrix
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -105,16 +98,6 @@ def embed_covariance(x: np.ndarray, cov_t: np.ndarray, radial: np.ndarray) -> np
     cov = B @ cov_t @ np.swapaxes(B, -1, -2)
     cov += np.asarray(radial)[..., None, None] * (x[..., :, None] * x[..., None, :])
     return 0.5 * (cov + np.swapaxes(cov, -1, -2))  # exact symmetry
-
-
-def fast_rotation_matrices(x: np.ndarray) -> np.ndarray:
-    """Rotation matrices (K, 3, 3) of unit quaternions (K, 4) (internal hot path, no checks)."""
-    return ((x[:, :, None] * x[:, None, :]).reshape(-1, 16) @ _ROT).reshape(-1, 3, 3)
-
-
-def fast_multiply(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Hamilton products x ⊗ y of (K, 4) quaternions (internal hot path, no checks)."""
-    return (x[:, :, None] * y[:, None, :]).reshape(-1, 16) @ _MUL
 
 
 def inv3(A: np.ndarray) -> np.ndarray:

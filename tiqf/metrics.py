@@ -12,15 +12,7 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 from scipy.spatial.distance import pdist
 
 from tiqf.quaternion import angle_between, check_transform, from_matrix
-
-
-def _check_points(points) -> np.ndarray:
-    pts = np.asarray(points, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
-        raise ValueError(f"points must have shape (M >= 1, 3), got shape {pts.shape}")
-    if not np.all(np.isfinite(pts)):
-        raise ValueError("points must be finite, got non-finite values")
-    return pts
+from tiqf.validation import check_points
 
 
 def _relative(T_gt, T_est) -> np.ndarray:
@@ -35,7 +27,7 @@ def _relative(T_gt, T_est) -> np.ndarray:
 
 def add(T_gt, T_est, points) -> float:
     """ADD (m): mean over model points p (M, 3) of ‖T_gt p - T_est p‖."""
-    pts = _check_points(points)
+    pts = check_points(points, "points", single=False)
     T = _relative(T_gt, T_est)  # ‖T_gt p - T_est p‖ = ‖T_est⁻¹ T_gt p - p‖
     return float(np.mean(np.linalg.norm(pts @ T[:3, :3].T + T[:3, 3] - pts, axis=1)))
 
@@ -47,7 +39,7 @@ def adi(T_gt, T_est, points, tree: cKDTree | None = None) -> float:
         points: (M, 3) model points in the object frame.
         tree: optional ``cKDTree(points)`` to reuse over many calls (built here otherwise).
     """
-    pts = _check_points(points)
+    pts = check_points(points, "points", single=False)
     if tree is None:
         tree = cKDTree(pts)
     elif tree.n != len(pts) or tree.m != 3:
@@ -73,7 +65,7 @@ def translation_error(T_gt, T_est) -> float:
 
 def object_diameter(points) -> float:
     """Largest distance (m) between two model points (M, 3), over their convex hull's vertices."""
-    pts = _check_points(points)
+    pts = check_points(points, "points", single=False)
     if len(pts) < 2:
         return 0.0
     try:

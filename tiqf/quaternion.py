@@ -15,6 +15,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 _ROTATION_ATOL = 1e-6  # tolerance on R^T R = I and det R = 1 for inputs claimed to be rotations
+# L(q) = q[_LEFT_INDEX] * _LEFT_SIGN:
+# rows [w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]
+_LEFT_INDEX = np.array([[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]])
+_LEFT_SIGN = np.array([[1, -1, -1, -1], [1, 1, -1, 1], [1, 1, 1, -1], [1, -1, 1, 1]], dtype=float)
+# R(q) likewise: rows [w, -x, -y, -z], [x, w, z, -y], [y, -z, w, x], [z, y, -x, w]
+_RIGHT_INDEX = _LEFT_INDEX
+_RIGHT_SIGN = np.array([[1, -1, -1, -1], [1, 1, 1, -1], [1, -1, 1, 1], [1, 1, -1, 1]], dtype=float)
 
 
 def _as_array(value, tail: tuple[int, ...], name: str) -> np.ndarray:
@@ -62,32 +69,13 @@ def normalize(q) -> np.ndarray:
 
 def left_matrix(q) -> np.ndarray:
     """L(q) (..., 4, 4) with q ⊗ p = L(q) p; orthogonal for unit q, L(q)^T = L(q*)."""
-    q = _as_array(q, (4,), "q")
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([w, -x, -y, -z], axis=-1),
-            np.stack([x, w, -z, y], axis=-1),
-            np.stack([y, z, w, -x], axis=-1),
-            np.stack([z, -y, x, w], axis=-1),
-        ],
-        axis=-2,
-    )
+    return fast_left_matrix(_as_array(q, (4,), "q"))
 
 
 def right_matrix(q) -> np.ndarray:
     """R(q) (..., 4, 4) with p ⊗ q = R(q) p; L and R matrices commute."""
     q = _as_array(q, (4,), "q")
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([w, -x, -y, -z], axis=-1),
-            np.stack([x, w, z, -y], axis=-1),
-            np.stack([y, -z, w, x], axis=-1),
-            np.stack([z, y, -x, w], axis=-1),
-        ],
-        axis=-2,
-    )
+    return np.take(q, _RIGHT_INDEX, axis=-1) * _RIGHT_SIGN  # C-contiguous (..., 4, 4)
 
 
 def to_matrix(q) -> np.ndarray:
@@ -155,3 +143,42 @@ def matrix_to_pose(T) -> np.ndarray:
     """Poses (..., 7) [x, y, z, qw, qx, qy, qz] (m, w >= 0) of rigid transforms (..., 4, 4)."""
     T = check_transform(T)
     return np.concatenate([T[..., :3, 3], from_matrix(T[..., :3, :3])], axis=-1)
+
+
+def align_signs(means, reference) -> np.ndarray:
+    """Flip quaternions (C, 4) onto the hemisphere of ``reference`` (4,): q, −q are one rotation."""
+    means = _as_array(means, (4,), "means")
+    reference = _as_array(reference, (4,), "reference")
+    if means.ndim != 2 or reference.ndim != 1:
+        shapes = f"{means.shape} and {reference.shape}"
+        raise ValueError(f"means (C, 4) and reference (4,) expected, got shapes {shapes}")
+    sign = np.where(means @ reference < 0.0, -1.0, 1.0)  # (C,)
+    return means * sign[:, None]
+
+
+# ------------------------------------------------------------------ hot paths (no input checks)
+# The filter's inner loop calls these thousands of times per update: unit quaternions (K, 4) the
+# caller guarantees, no validation. They compute the same quantities as the checked functions
+# above as one matmul each (the results can differ from those in the last bit).
+
+
+def fast_left_matrix(q: np.ndarray) -> np.ndarray:
+    """L(q) (..., 4, 4) of quaternions (..., 4), without checks (a gather and a sign flip)."""
+    return np.take(q, _LEFT_INDEX, axis=-1) * _LEFT_SIGN  # C-contiguous (..., 4, 4)
+
+
+L_TENSOR = fast_left_matrix(np.eye(4))  # (4, 4, 4): L(x) = Σ_a x_a L(e_a)
+_MUL = L_TENSOR.transpose(0, 2, 1).reshape(16, 4)  # x ⊗ y = (x yᵀ).ravel() @ _MUL
+_ROT = np.einsum(  # (16, 9): R(x) = (x xᵀ).ravel() @ _ROT, from x ⊗ ṽ ⊗ x* = L(x) R(x)ᵀ ṽ
+    "aij,bkj->abik", L_TENSOR, np.eye(4)[:, _RIGHT_INDEX] * _RIGHT_SIGN
+)[:, :, 1:, 1:].reshape(16, 9)
+
+
+def fast_rotation_matrices(x: np.ndarray) -> np.ndarray:
+    """Rotation matrices (K, 3, 3) of unit quaternions (K, 4) (hot path of :func:`to_matrix`)."""
+    return ((x[:, :, None] * x[:, None, :]).reshape(-1, 16) @ _ROT).reshape(-1, 3, 3)
+
+
+def fast_multiply(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Hamilton products x ⊗ y of (K, 4) quaternions (hot path of :func:`multiply`)."""
+    return (x[:, :, None] * y[:, None, :]).reshape(-1, 16) @ _MUL

@@ -22,11 +22,12 @@ def point_range(model: np.ndarray) -> float:
     return POINT_RANGE_RADII * float(np.linalg.norm(model, axis=1).max()) + POINT_RANGE_MARGIN
 
 
-def check_points(points, name: str) -> np.ndarray:
-    """``points`` as finite float64 (k >= 1, 3); a single (3,) point becomes (1, 3).
+def check_points(points, name: str, *, min_rows: int = 1, single: bool = True) -> np.ndarray:
+    """``points`` as finite float64 (k >= ``min_rows``, 3); with ``single`` a (3,) point is (1, 3).
 
-    Real numbers only: complex (whose imaginary part a cast would drop), strings (which a cast
-    would parse), bools and objects raise ValueError.
+    The one point check of the package (measurements, model points, metric points). Real numbers
+    only: complex (whose imaginary part a cast would drop), strings (which a cast would parse),
+    bools and objects raise ValueError.
     """
     try:
         raw = np.asarray(points)
@@ -35,10 +36,11 @@ def check_points(points, name: str) -> np.ndarray:
     if raw.dtype.kind not in "iuf":
         raise ValueError(f"{name} of dtype {raw.dtype}: expected real numbers of shape (k, 3)")
     arr = raw.astype(np.float64)
-    if arr.shape == (3,):
+    if single and arr.shape == (3,):
         arr = arr[None]
-    if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
-        raise ValueError(f"{name} must have shape (k >= 1, 3) or (3,), got shape {arr.shape}")
+    if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) < min_rows:
+        want = f"(k >= {min_rows}, 3)" + (" or (3,)" if single else "")
+        raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr!r}")
     return arr
