@@ -45,6 +45,7 @@ from scipy.spatial import cKDTree
 
 from tiqf import kalman, quaternion
 from tiqf.measurement import embed_covariance, skew, sym3_inv, tangent_noise
+from tiqf.nearest import Nearest
 from tiqf.quaternion import fast_rotation_matrices
 from tiqf.registration import Hypotheses, Registration, restart_rotations
 from tiqf.validation import check_finite_result, check_plausible, check_points, point_range
@@ -122,7 +123,9 @@ class TIQF:
                 raise ValueError(f"{name} must be {want}, got {value!r}")
         self.model_points = model
         self.point_range = point_range(model)  # plausible distance from the estimate (m)
-        self._tree = cKDTree(model)
+        # Sliding-midpoint splits and uncompacted boxes: the same answers, ~40 % faster for the
+        # far-off points of restart hypotheses (measured on the bench's queries).
+        self._tree = cKDTree(model, balanced_tree=False, compact_nodes=False)
         probe = model[:: max(1, len(model) // 2000)]  # median sample spacing h from <= 2000 points
         spacing = float(np.median(self._tree.query(probe, k=2)[0][:, 1]))
         self.rho, self.sigma0 = float(rho), float(sigma0)
@@ -131,7 +134,7 @@ class TIQF:
         if penalty is not None and not callable(penalty):
             raise ValueError(f"penalty must be callable or None, got {penalty!r}")
         self.registration = Registration(
-            model, self._tree, self.pair_var, self.sigma0, self.expected_residual,
+            model, Nearest(model, self._tree), self.pair_var, self.sigma0, self.expected_residual,
             int(max_iterations), float(tolerance), restart_rotations(restart_deg, int(restarts)),
             int(prune_after), int(restart_min_points), float(restart_trigger), penalty,
         )  # fmt: skip

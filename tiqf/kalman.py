@@ -24,6 +24,7 @@ y and S of such a step for diagnostics; the filter never forms them.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -64,19 +65,28 @@ def update(a, b, x_bar, P_bar, radial, pair_var: float, sigma0: float) -> Step:
         :class:`Step` (new x̄ ⊗ x⁺, its tangent information and covariance, H, R).
     """
     K, N = b.shape[:2]
+    P0_inv, P0_inv_x = _prior(sigma0)
     H = (np.concatenate([a, b], axis=-1) @ _JAC).reshape(K, N, 3, 4)  # H_i rows 1-3 (§2.2)
     R = tangent_noise(pair_var, P_bar, radial)  # R = Bᵀ Σh B, Choukroun at the belief (§2.5)
     R_inv = inv3(R)  # R⁻¹ (same for every pair)
     R_inv_H = (R_inv[:, None] @ H).reshape(K, 3 * N, 4)  # R⁻¹ H, all pairs stacked
-    P_inv = np.swapaxes(H.reshape(K, 3 * N, 4), 1, 2) @ R_inv_H  # Hᵀ R⁻¹ H
-    P_inv += np.eye(4) / sigma0  # P⁺⁻¹ = P⁻¹ + Hᵀ R⁻¹ H, P = σ0 I (§2.4, information form)
-    Px = np.broadcast_to(_E0 / sigma0, (K, 4, 1))  # P⁻¹ x, x = e0
-    x = np.linalg.solve(P_inv, Px)[..., 0]  # x⁺ = P⁺ P⁻¹ x = x + K y, y = z - H x, z = 0 (§2.4)
-    x /= np.linalg.norm(x, axis=-1, keepdims=True)  # x⁺ / ‖x⁺‖ (§2.5); x⁺·e0 > 0 always
+    P_inv = H.reshape(K, 3 * N, 4).transpose(0, 2, 1) @ R_inv_H  # Hᵀ R⁻¹ H
+    P_inv += P0_inv  # P⁺⁻¹ = P⁻¹ + Hᵀ R⁻¹ H, P = σ0 I (§2.4, information form)
+    x = np.linalg.solve(P_inv, P0_inv_x)[..., 0]  # x⁺ = P⁺ P⁻¹ x = x + K y, y = z - H x = -H x
+    x /= np.sqrt(np.add.reduce(x * x, axis=-1, keepdims=True))  # x⁺ / ‖x⁺‖ (§2.5); x⁺·e0 > 0
     B = fast_left_matrix(x)[..., 1:]  # tangent basis at x⁺, (K, 4, 3) (§2.5)
-    P_inv_t = np.swapaxes(B, 1, 2) @ P_inv @ B  # Λ_t = Bᵀ P⁺⁻¹ B (§2.5)
-    P_inv_t = 0.5 * (P_inv_t + np.swapaxes(P_inv_t, 1, 2))  # exact symmetry
+    P_inv_t = B.transpose(0, 2, 1) @ P_inv @ B  # Λ_t = Bᵀ P⁺⁻¹ B (§2.5)
+    P_inv_t = 0.5 * (P_inv_t + P_inv_t.transpose(0, 2, 1))  # exact symmetry
     return Step(fast_multiply(x_bar, x), P_inv_t, inv3(P_inv_t), H, R)  # x̄ ⊗ x⁺, Λ_t, C_t = Λ_t⁻¹
+
+
+@functools.lru_cache(maxsize=16)
+def _prior(sigma0: float) -> tuple[np.ndarray, np.ndarray]:
+    """P⁻¹ = I4 / σ0 (4, 4) and P⁻¹ x = e0 / σ0 (1, 4, 1) of the body-frame prior (read-only)."""
+    P0_inv, P0_inv_x = np.eye(4) / sigma0, (_E0 / sigma0)[None]
+    P0_inv.setflags(write=False)
+    P0_inv_x.setflags(write=False)
+    return P0_inv, P0_inv_x
 
 
 def add_pairs(P_inv: np.ndarray, H: np.ndarray, R: np.ndarray) -> np.ndarray:

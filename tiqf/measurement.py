@@ -20,6 +20,9 @@ import numpy as np
 
 from tiqf.quaternion import left_matrix
 
+_I3 = np.eye(3)
+_I3.setflags(write=False)
+
 
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrices [v]× (..., 3, 3) of vectors (..., 3): [v]× w = v × w."""
@@ -66,8 +69,9 @@ def tangent_noise(var: float, cov_t: np.ndarray, radial: np.ndarray) -> np.ndarr
         var: ρ/4, the per-axis variance (m²) of the pair vectors fed to the filter.
         cov_t: (..., 3, 3) tangent covariance; radial: (...,) radial variance of the belief.
     """
-    trace_p = 1.0 + radial + np.trace(cov_t, axis1=-2, axis2=-1)  # tr(x̄x̄ᵀ + Σ̄)
-    return var * (trace_p[..., None, None] * np.eye(3) - cov_t)  # ρ/4 [tr(P) I - P], tangent block
+    cov_t = np.asarray(cov_t)
+    trace_p = 1.0 + radial + cov_t.trace(axis1=-2, axis2=-1)  # tr(x̄x̄ᵀ + Σ̄)
+    return var * (trace_p[..., None, None] * _I3 - cov_t)  # ρ/4 [tr(P) I - P], tangent block
 
 
 def sym3_inv(A: np.ndarray) -> np.ndarray:

@@ -33,9 +33,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from tiqf import kalman
+from tiqf.nearest import Nearest
 from tiqf.quaternion import fast_multiply, fast_rotation_matrices
 
 
@@ -87,14 +87,14 @@ class Registration:
     """ICP-style registration with restarts; the settings are those of :class:`tiqf.TIQF`.
 
     Attributes:
-        model: (M, 3) object-frame model points (m); tree: ``cKDTree(model)``.
+        model: (M, 3) object-frame model points (m); nearest: their :class:`tiqf.nearest.Nearest`.
         pair_var: per-axis pair variance (m²); sigma0: prior variance; expected_residual: RMS (m).
         restarts: (r, 4) restart rotations (:func:`restart_rotations`; r = 0 disables them).
         Others as the :class:`tiqf.TIQF` arguments of the same names.
     """
 
     model: np.ndarray
-    tree: cKDTree
+    nearest: Nearest
     pair_var: float
     sigma0: float
     expected_residual: float
@@ -149,8 +149,11 @@ class Registration:
         query_prev, radial_prev = None, radial
         for iteration in range(1, self.max_iterations + 1):
             query = (S - t[:, None]) @ rot  # (K, N, 3) object frame: Rᵀ(s - t)
-            dist, idx = self.tree.query(query.reshape(-1, 3))
-            cost = np.mean(dist.reshape(len(x), N) ** 2, axis=1)  # mean squared residual (m²)
+            if len(x) == 1:  # the same rows as the last single-hypothesis query: memo
+                dist, idx = self.nearest.query_rows(query[0])
+            else:
+                dist, idx = self.nearest.query(query.reshape(-1, 3))
+            cost = np.add.reduce(dist.reshape(len(x), N) ** 2, axis=1) / N  # mean squared (m²)
             idx = idx.reshape(len(x), N)
             if len(x) > 1 and iteration > self.prune_after:
                 now = Hypotheses(x, t, P, P_inv, radial, o_bar, cost, H, R)
@@ -163,13 +166,13 @@ class Registration:
                 if settled and np.abs(query - query_prev).max() <= self.tolerance:
                     break
             matched = self.model[idx]  # nearest model points (K, N, 3)
-            o_bar = matched.mean(axis=1)
+            o_bar = np.add.reduce(matched, axis=1) / N  # ō
             query_prev, radial_prev = query, radial
             step = kalman.update(
                 a @ rot, matched - o_bar[:, None], x, P, radial, self.pair_var, self.sigma0
             )
             x, P_inv, P, H, R = step
-            radial = np.trace(P, axis1=1, axis2=2) / 3.0  # nominal radial variance
+            radial = P.trace(axis1=1, axis2=2) / 3.0  # nominal radial variance
             rot = fast_rotation_matrices(x)
             t = s_bar - (rot @ o_bar[:, :, None])[..., 0]  # t = s̄ - R ō (eq. 14)
         final = Hypotheses(x, t, P, P_inv, radial, o_bar, cost, H, R)
