@@ -44,7 +44,8 @@ class Nearest:
         self.k = int(min(candidates, len(model)))
         self._anchor = np.empty((0, 3))  # (n, 3) last queried position of each row (m)
         self._cand = np.empty((0, self.k), dtype=np.intp)  # (n, k) its k nearest model points
-        self._reach = np.empty(0)  # (n,) (d_k - d_1) / 2 - MARGIN there (m)
+        self._reach_sq = np.empty(0)  # (n,) ((d_k - d_1) / 2 - MARGIN)² there, 0 if < 0 (m²)
+        self._rows = np.empty(0, dtype=np.intp)  # arange(n)
         lo, hi = model.min(axis=0), model.max(axis=0)
         probe = lo + (hi - lo) * np.random.default_rng(0).uniform(-0.5, 1.5, (1000, 3))
         dist, idx = tree.query(probe)
@@ -66,24 +67,33 @@ class Nearest:
             grow = N - len(self._anchor)
             self._anchor = np.concatenate([self._anchor, np.full((grow, 3), np.nan)])
             self._cand = np.concatenate([self._cand, np.zeros((grow, self.k), dtype=np.intp)])
-            self._reach = np.concatenate([self._reach, np.full(grow, -np.inf)])
-        anchor, cand, reach = self._anchor[:N], self._cand[:N], self._reach[:N]  # views
+            self._reach_sq = np.concatenate([self._reach_sq, np.full(grow, -1.0)])
+            self._rows = np.arange(N)
+        anchor, cand, reach_sq = self._anchor[:N], self._cand[:N], self._reach_sq[:N]  # views
         delta = points - anchor
-        keep = np.sqrt(np.add.reduce(delta * delta, axis=1)) < reach  # NN among the candidates
+        keep = np.add.reduce(delta * delta, axis=1) < reach_sq  # |q - p|² < reach²: NN is known
+        if keep.all():  # the common case: no tree query at all
+            self.reused += N
+            return self._pick(points, cand, self._rows[:N])
         redo = np.flatnonzero(~keep)
-        idx = np.empty(N, dtype=np.intp)
-        dist = np.empty(N)
-        if len(redo):
-            d, i = self.tree.query(points[redo], k=self.k)
-            anchor[redo], cand[redo] = points[redo], i
-            reach[redo] = 0.5 * (d[:, -1] - d[:, 0]) - MARGIN
-            dist[redo], idx[redo] = d[:, 0], i[:, 0]
+        d, i = self.tree.query(points[redo], k=self.k)
+        reach = 0.5 * (d[:, -1] - d[:, 0]) - MARGIN  # (d_k - d_1) / 2, less the margin
+        anchor[redo], cand[redo], reach_sq[redo] = (
+            points[redo],
+            i,
+            np.where(reach > 0, reach, 0) ** 2,
+        )
+        dist, idx = np.empty(N), np.empty(N, dtype=np.intp)
+        dist[redo], idx[redo] = d[:, 0], i[:, 0]
         if len(redo) < N:
-            c = cand[keep]  # (n, k)
-            sq = _squared(points[keep, None], self.model[c])  # (n, k), as the tree sums them
-            best = np.argmin(sq, axis=1)
-            rows = np.arange(len(c))
-            dist[keep], idx[keep] = np.sqrt(sq[rows, best]), c[rows, best]
+            kept = np.flatnonzero(keep)
+            dist[kept], idx[kept] = self._pick(points[kept], cand[kept], self._rows[: len(kept)])
         self.queried += len(redo)
         self.reused += N - len(redo)
         return dist, idx
+
+    def _pick(self, points, cand, rows) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest of the candidates cand (n, k) of points (n, 3), as the tree would choose it."""
+        sq = _squared(points[:, None], self.model[cand])  # (n, k) m², summed as the tree sums
+        best = sq.argmin(axis=1)
+        return np.sqrt(sq[rows, best]), cand[rows, best]
