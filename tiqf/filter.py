@@ -79,7 +79,7 @@ class TIQF:
         restart_min_points: fewest points for restarts (sparser fits are ambiguous anyway).
         restart_trigger: restart when the RMS residual exceeds this times the expected one.
         penalty: optional callable, poses (K, 4, 4) -> (K,) m² added to the mean squared
-            residual when hypotheses are compared (module docstring); None: residual only.
+            residual when hypotheses are compared (:mod:`tiqf.registration`); None: residual only.
     """
 
     def __init__(

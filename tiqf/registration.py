@@ -2,7 +2,8 @@
 
 Every :meth:`tiqf.TIQF.update` re-registers all N points from the belief: each iteration matches
 each point to its nearest model sample under the current estimate (KD-tree), runs one stacked
-Kalman step (:func:`tiqf.kalman.update`, from Σ0) and sets t = s̄ - R ō (docs/math.md §2.3).
+Kalman step (:func:`tiqf.kalman.update`, from Σ0) and sets t = s̄ - R ō (docs/math.md §2.3). The
+nearest points come from :class:`tiqf.nearest.Nearest` (the KD-tree's answers, mostly memoized).
 
 * **Choukroun noise** (eq. 12) is evaluated at the belief of the previous iteration, so R and Σ̄
   converge with the pose (a fresh Σ0 = 1e4·I inflates R ~3e4-fold; two or three iterations later
