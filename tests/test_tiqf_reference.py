@@ -3,7 +3,9 @@
 ``tests/data/tiqf_reference.npz`` holds pose, mean, cov, residual and iterations after every update
 of a few seeded episodes (one touch at a time with restarts, chunks with a penalty, a cold update,
 no restarts) and lookahead covariances, recorded from main's ``tiqf/filter.py`` at commit 1f8a238.
-Regenerate (only when a change of the estimates is meant) with
+The arrays are exact for one numpy / scipy / BLAS build (this repository's environment); another
+build may differ in the last bits, and then this test says so. Regenerate (only when a change of
+the estimates is meant, or for a new environment) with
 ``PYTHONPATH=. python tests/test_tiqf_reference.py --record``.
 """
 
