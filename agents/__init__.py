@@ -16,7 +16,8 @@ from agents.belief_agent import BeliefAgent
 from agents.icp import IcpEstimator
 
 GAIN_CRITERIA = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig")
-"""Information-gain criteria of :class:`InfoGainAgent` (keys of ``tiqf.divergences.CRITERIA``)."""
+"""Information-gain criteria of :class:`InfoGainAgent` (keys of ``tiqf.divergences.DIVERGENCES``).
+"""
 
 BELIEF_AGENTS = ("mi", "mi_random")
 """Agents with a pose-hypothesis belief (:class:`BeliefAgent`): expected-information touches, and

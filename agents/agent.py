@@ -63,7 +63,7 @@ from agents.planner import (
     sample_poses,
 )
 from tiqf import TIQF
-from tiqf.divergences import CRITERIA
+from tiqf.divergences import DIVERGENCES
 from tiqf.measurement import tangent_basis
 from tiqf.quaternion import pose_to_matrix
 
@@ -295,7 +295,7 @@ class TouchAgent:
 
 
 class InfoGainAgent(TouchAgent):
-    """TIQF + one-step lookahead with an information-gain ``criterion`` (a key of ``CRITERIA``).
+    """TIQF + one-step lookahead with an information-gain ``criterion`` (a key of ``DIVERGENCES``).
 
     See :class:`TouchAgent` for the other arguments.
     """
@@ -309,8 +309,8 @@ class InfoGainAgent(TouchAgent):
         rng: np.random.Generator | None = None,
         **kwargs,
     ) -> None:
-        if criterion not in CRITERIA:
-            raise ValueError(f"criterion must be one of {sorted(CRITERIA)}, got {criterion!r}")
+        if criterion not in DIVERGENCES:
+            raise ValueError(f"criterion must be one of {sorted(DIVERGENCES)}, got {criterion!r}")
         super().__init__(object_mesh, n_candidates, n_random_touches, rng, **kwargs)
         self.criterion = criterion
 

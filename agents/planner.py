@@ -6,8 +6,8 @@ z_1:t-1, ẑ) comes from :meth:`tiqf.TIQF.lookahead`, and the chosen action is
 
     a* = argmax_â D( p(x | z_1:t-1, ẑ) ‖ p(x | z_1:t-1) )
 
-with D one of :data:`tiqf.divergences.CRITERIA` (p = posterior, q = current belief). Rays that miss
-the estimated object get score −inf. ``np.argmax`` returns the first maximum, so ties go to the
+with D one of :data:`tiqf.divergences.DIVERGENCES` (p = posterior, q = current belief). Rays that
+miss the estimated object get score −inf. ``np.argmax`` returns the first maximum, so ties go to the
 lowest candidate index (deterministic for a given candidate order).
 
 :func:`drop_edge_hits` applies the agents' ``hit_offset`` safeguard lazily, in score order (same
@@ -31,7 +31,7 @@ import trimesh
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from tiqf import quaternion
-from tiqf.divergences import CRITERIA
+from tiqf.divergences import DIVERGENCES
 from tiqf.measurement import tangent_basis
 from tiqf.quaternion import align_signs
 
@@ -264,16 +264,16 @@ def score_posteriors(
     Args:
         means: (C, 4) posterior quaternion means; covs: (C, 4, 4) posterior covariances.
         mean: (4,) current mean; cov: (4, 4) current covariance.
-        criterion: a key of :data:`tiqf.divergences.CRITERIA`.
+        criterion: a key of :data:`tiqf.divergences.DIVERGENCES`.
 
     Returns:
         (C,) scores; non-finite values (a numerically degenerate posterior) become −inf so they
         never win.
     """
-    if criterion not in CRITERIA:
-        raise ValueError(f"criterion must be one of {sorted(CRITERIA)}, got {criterion!r}")
+    if criterion not in DIVERGENCES:
+        raise ValueError(f"criterion must be one of {sorted(DIVERGENCES)}, got {criterion!r}")
     mu_p = align_signs(np.asarray(means, dtype=np.float64), mean)
-    scores = np.asarray(CRITERIA[criterion](mu_p, covs, mean[None], cov[None]), dtype=np.float64)
+    scores = np.asarray(DIVERGENCES[criterion](mu_p, covs, mean[None], cov[None]), dtype=np.float64)
     return np.where(np.isfinite(scores), scores, -np.inf)
 
 
@@ -283,7 +283,7 @@ def lookahead_scores(filt, points: np.ndarray, criterion: str) -> np.ndarray:
     Args:
         filt: a :class:`tiqf.TIQF` (only ``lookahead``, ``mean`` and ``cov`` are used; unchanged).
         points: (C, 3) hypothetical world contacts, NaN rows for rays that miss.
-        criterion: a key of :data:`tiqf.divergences.CRITERIA`.
+        criterion: a key of :data:`tiqf.divergences.DIVERGENCES`.
 
     Returns:
         (C,) scores, −inf for misses.
@@ -361,7 +361,7 @@ def expected_scores(
         filt: a :class:`tiqf.TIQF` (``lookahead``, ``pose``, ``mean``, ``cov``; unchanged).
         caster: ray caster of the object mesh.
         rays: (C, 6) candidate rays (world). poses: (K, 4, 4) pose samples, e.g. pose 0 = T̂.
-        criterion: a key of :data:`tiqf.divergences.CRITERIA`.
+        criterion: a key of :data:`tiqf.divergences.DIVERGENCES`.
 
     Returns:
         scores (C,): mean gain, −inf for rays that miss every pose; hit_rate (C,) share of the

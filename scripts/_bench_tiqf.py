@@ -76,7 +76,7 @@ def run(rng: np.random.Generator, episodes: int = 20, candidates: int = 1000) ->
 
     at = {5: [], 15: [], 30: []}
     cold, look, adi_seq, problems = [], [], [], []
-    scores = {name: [] for name in divergences.CRITERIA}
+    scores = {name: [] for name in divergences.DIVERGENCES}
     for _ in range(episodes):
         T_gt, prior, touches = _episode(mesh, surface, rng, 30)
         problems.append((T_gt, prior, touches))
@@ -92,7 +92,7 @@ def run(rng: np.random.Generator, episodes: int = 20, candidates: int = 1000) ->
                 start = time.perf_counter()
                 means, covs = filt.lookahead(cand)
                 look.append(time.perf_counter() - start)
-                for name, f in divergences.CRITERIA.items():
+                for name, f in divergences.DIVERGENCES.items():
                     start = time.perf_counter()
                     f(means, covs, filt.mean, filt.cov)
                     scores[name].append(time.perf_counter() - start)

@@ -7,7 +7,7 @@ import pytest
 import envs  # noqa: F401  (registers TactilePose-v0)
 from agents import AGENT_NAMES, GAIN_CRITERIA, InfoGainAgent, RandomAgent, make_agent
 from agents.candidates import BoxRaySampler
-from tiqf.divergences import CRITERIA as TIQF_CRITERIA
+from tiqf.divergences import DIVERGENCES
 from tiqf.quaternion import pose_to_matrix
 
 
@@ -205,7 +205,7 @@ def test_lazy_edge_check_chooses_what_checking_every_hit_would(env, mesh):
 
 
 def test_factory_and_bad_arguments(mesh):
-    assert set(GAIN_CRITERIA) <= set(TIQF_CRITERIA)
+    assert set(GAIN_CRITERIA) <= set(DIVERGENCES)
     assert isinstance(make_agent("random", mesh, np.random.default_rng(0)), RandomAgent)
     agent = make_agent("eig", mesh, np.random.default_rng(0), n_candidates=10)
     assert isinstance(agent, InfoGainAgent) and agent.criterion == "eig"

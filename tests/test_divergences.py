@@ -96,25 +96,25 @@ def test_renyi_limits_and_bhattacharyya(pair):
     np.testing.assert_allclose(2 * D.bhattacharyya(*pair), D.renyi(*pair, alpha=0.5), rtol=1e-12)
 
 
-@pytest.mark.parametrize("name", sorted(D.CRITERIA))
+@pytest.mark.parametrize("name", sorted(D.DIVERGENCES))
 def test_zero_for_identical_inputs(pair, name):
     mu, cov = pair[0], pair[1]
-    assert abs(D.CRITERIA[name](mu, cov, mu, cov)) < 1e-10
+    assert abs(D.DIVERGENCES[name](mu, cov, mu, cov)) < 1e-10
 
 
 def test_criteria_names():
-    assert set(D.CRITERIA) == {"kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig"}
-    assert D.CRITERIA["wasserstein"] is D.wasserstein2
-    assert D.CRITERIA["eig"] is D.expected_information_gain
+    assert set(D.DIVERGENCES) == {"kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig"}
+    assert D.DIVERGENCES["wasserstein"] is D.wasserstein2
+    assert D.DIVERGENCES["eig"] is D.expected_information_gain
 
 
-@pytest.mark.parametrize("name", sorted(D.CRITERIA))
+@pytest.mark.parametrize("name", sorted(D.DIVERGENCES))
 def test_broadcasting_planner_shapes(name):
     rng = np.random.default_rng(3)
     C = 7
     mu_p, cov_p = rng.normal(size=(C, 4)), np.stack([spd(rng) for _ in range(C)])
     mu_q, cov_q = rng.normal(size=4), spd(rng)
-    f = D.CRITERIA[name]
+    f = D.DIVERGENCES[name]
     batch = f(mu_p, cov_p, mu_q, cov_q)
     assert batch.shape == (C,)
     np.testing.assert_allclose(f(mu_p, cov_p, mu_q[None], cov_q[None]), batch, rtol=1e-12)
@@ -135,7 +135,7 @@ def test_non_negative_and_w2_symmetric(seed, s_p, s_q):
     mu_p, mu_q = rng.normal(size=4), rng.normal(size=4)
     cov_p, cov_q = spd(rng, scale=s_p), spd(rng, scale=s_q)
     for name in ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein"):
-        value = D.CRITERIA[name](mu_p, cov_p, mu_q, cov_q)
+        value = D.DIVERGENCES[name](mu_p, cov_p, mu_q, cov_q)
         assert np.isfinite(value) and value >= -1e-9 * (1 + abs(value)), name
     w_pq, w_qp = D.wasserstein2(mu_p, cov_p, mu_q, cov_q), D.wasserstein2(mu_q, cov_q, mu_p, cov_p)
     np.testing.assert_allclose(w_pq, w_qp, rtol=1e-7, atol=1e-12)
@@ -153,7 +153,7 @@ def test_ill_conditioned_quaternion_like_covariances():
     cov_q = V @ np.diag([1e-2, 3e-8, 2e-8, 1e-8]) @ V.T
     cov_p = V @ np.diag([1e-2, 2e-8, 2e-8, 0.5e-8]) @ V.T
     mu = V[:, 0]
-    for name, f in D.CRITERIA.items():
+    for name, f in D.DIVERGENCES.items():
         assert np.isfinite(f(mu, cov_p, mu, cov_q)), name
     ref = 0.5 * np.sum(np.array([1, 2 / 3, 1, 0.5]) - 1 - np.log([1, 2 / 3, 1, 0.5]))
     np.testing.assert_allclose(D.kl(mu, cov_p, mu, cov_q), ref, rtol=1e-6)
@@ -175,10 +175,10 @@ def test_renyi_above_one_is_infinite_where_undefined():
         ((np.full(4, np.nan), np.eye(4), np.zeros(4), np.eye(4)), "finite"),
     ],
 )
-@pytest.mark.parametrize("name", sorted(D.CRITERIA))
+@pytest.mark.parametrize("name", sorted(D.DIVERGENCES))
 def test_bad_input_raises(name, args, text):
     with pytest.raises(ValueError, match=re.escape(text)):
-        D.CRITERIA[name](*args)
+        D.DIVERGENCES[name](*args)
 
 
 def test_bad_alpha():

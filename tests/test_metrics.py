@@ -72,24 +72,13 @@ def test_rotation_error_known_angle_and_sign():
         )
 
 
-def test_diameter_and_success():
+def test_diameter():
     pts = bunny_points(3000, seed=7)
     diameter = metrics.object_diameter(pts)
     np.testing.assert_allclose(diameter, cdist(pts, pts).max(), rtol=1e-12)
     assert 0.156 <= diameter < 0.156 * np.sqrt(3)  # at least the longest bounding-box side
     assert metrics.object_diameter(pts[:1]) == 0.0
     assert metrics.object_diameter(np.array([[0, 0, 0], [1, 0, 0], [3, 0, 0.0]])) == 3.0  # flat
-    T = np.eye(4)
-    near, far = transform(t=(0.001, 0, 0)), transform(t=(diameter, 0, 0))
-    assert metrics.success(T, near, pts)
-    assert not metrics.success(T, far, pts)
-    assert metrics.success(T, far, pts, fraction=10.0)
-    rng = np.random.default_rng(3)
-    for _ in range(5):  # the threshold is ADI < fraction * diameter, exactly
-        off = random_offset(rng, max_deg=20, max_translation=0.03)
-        expected = metrics.adi(T, off, pts) < 0.1 * diameter
-        assert metrics.success(T, off, pts) == expected
-        assert metrics.success(T, off, pts, diameter=diameter) == expected
 
 
 @pytest.mark.parametrize(
@@ -106,11 +95,6 @@ def test_diameter_and_success():
                 np.eye(4), np.eye(4), np.zeros((5, 3)), tree=cKDTree(np.ones((4, 3)))
             ),
             "tree",
-        ),
-        (lambda: metrics.success(np.eye(4), np.eye(4), np.zeros((5, 3)), fraction=0.0), "fraction"),
-        (
-            lambda: metrics.success(np.eye(4), np.eye(4), np.zeros((5, 3)), diameter=-1.0),
-            "diameter",
         ),
         (lambda: metrics.translation_error(np.eye(4), np.zeros((4, 4))), "last row"),
     ],

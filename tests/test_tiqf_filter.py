@@ -71,6 +71,7 @@ def test_rho_convention():
 
 
 # ------------------------------------------------------------------ numerics
+@pytest.mark.slow
 def test_covariance_bounded_symmetric_pd_over_1e4_kalman_updates():
     """The ICP-loop recurrence (stacked update from Σ0, normalization, Choukroun point carried)."""
     f = make_filter(noise_std=0.005)
@@ -320,6 +321,7 @@ def test_noise_free_300_points_rotation_well_under_one_degree():
     assert np.median(rot) < 0.5 and rot.max() < 1.0, rot
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("chunk", [None, 5])
 def test_30_points_1mm_noise(chunk):
     adi, _ = run_trials(12, 40, 30, 0.001, chunk)
@@ -327,6 +329,7 @@ def test_30_points_1mm_noise(chunk):
     assert np.mean(adi < 0.01) >= 0.8, np.mean(adi < 0.01)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("n", "median_max", "share_min"), [(30, 0.006, 0.9), (15, 0.008, 0.8)])
 def test_5mm_noise_the_system_regime(n, median_max, share_min):
     adi, _ = run_trials(13, 40, n, 0.005, chunk=1)  # touches arrive one at a time

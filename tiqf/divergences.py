@@ -167,7 +167,7 @@ def expected_information_gain(mu_p, cov_p, mu_q, cov_q) -> np.ndarray:
     return 0.5 * (_logdet(_cholesky(cov_q, "cov_q")) - _logdet(_cholesky(cov_p, "cov_p")))
 
 
-CRITERIA = {
+DIVERGENCES = {
     "kl": kl,
     "renyi": renyi,
     "fisher": fisher,

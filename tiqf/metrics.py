@@ -2,7 +2,8 @@
 
 ``add`` and ``adi`` follow Hinterstoisser et al. 2012: the mean distance between the model points
 under the two poses, with known correspondences (ADD) or to the closest point (ADI / ADD-S, for
-objects with indistinguishable views). Success: ADI below a fraction (10 %) of the object diameter.
+objects with indistinguishable views). ``object_diameter`` gives the scale of a success threshold
+(the report counts ADI < 1 cm and ADI < 10 % of the diameter from its own ADI columns).
 """
 
 from __future__ import annotations
@@ -73,19 +74,3 @@ def object_diameter(points) -> float:
     except QhullError:  # flat or degenerate: all points are candidates
         pass
     return float(pdist(pts).max())
-
-
-def success(T_gt, T_est, points, fraction: float = 0.1, diameter: float | None = None) -> bool:
-    """ADI < ``fraction`` of the object diameter (default 10 %, the usual ADD(-S) threshold).
-
-    Args:
-        diameter: the object diameter (m) if known (saves the hull); default
-            :func:`object_diameter` of ``points``.
-    """
-    if not (np.isfinite(fraction) and fraction > 0.0):
-        raise ValueError(f"fraction must be a finite ratio > 0, got {fraction!r}")
-    if diameter is None:
-        diameter = object_diameter(points)
-    elif not (np.isfinite(diameter) and diameter > 0.0):
-        raise ValueError(f"diameter must be a finite length > 0 m, got {diameter!r}")
-    return adi(T_gt, T_est, points) < fraction * diameter
