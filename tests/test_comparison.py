@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from agents.harness.comparison import answer_table, objects_markdown, paired_test, touches_to_stay
 from agents.harness.results import LABELS, Results
@@ -33,6 +34,7 @@ def _results(adi_by_agent):
     return Results(list(adi_by_agent), T, np.arange(len(next(iter(adi_by_agent.values())))), data)
 
 
+@pytest.mark.slow
 def test_answer_table_reports_means_success_and_the_tests():
     rng = np.random.default_rng(1)
     base = 0.03 * np.exp(-T / 2.0)[None] * np.exp(0.2 * rng.normal(size=(10, 6)))

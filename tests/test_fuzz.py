@@ -51,6 +51,7 @@ def test_any_finite_nonzero_direction_is_a_unit_vector_or_rejected_as_zero(d, x)
     st.sampled_from(fuzz.AIMS),
     st.integers(0, 2**32 - 1),
 )
+@pytest.mark.slow
 def test_origins_near_the_surface_are_touches(name, index, offset, aim, seed):
     t = target(name)
     action = fuzz.near_surface_action(t, index, offset, aim, np.random.default_rng(seed))

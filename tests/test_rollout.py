@@ -104,6 +104,7 @@ def test_episode_rows_and_determinism(runner):
         assert r["pos_err_m"] >= 0 and 0 <= r["rot_err_deg"] <= 180
 
 
+@pytest.mark.slow
 def test_streaming_keeps_finished_episodes(tmp_path):
     config = BatchConfig(
         criteria=("kl", "random"), runs=2, videos=0, backend="serial", settings=TINY
