@@ -2,13 +2,12 @@
 
 :func:`record_episode` plays one episode (:meth:`agents.harness.rollout.EpisodeRunner.run` with
 hooks) on a runner whose env renders (``render_mode="rgb_array"``) and writes an H.264 mp4
-(imageio-ffmpeg, libx264, yuv420p). Frames come from the env's frame callback every 1/fps s of
-*simulated* time while the probe moves along the ray, so the motion is visible; after each touch the
-updated scene is held for ``hold_s``. The overlay (``env.unwrapped.set_overlay``) shows the chosen
-ray (blue), the contact points so far (black), the prior (blue ghost) and the current estimate
-(green ghost) over the true
-object (red, paper Fig. 1 colours). A text bar on every frame gives criterion, touch number and the
-current ADI.
+(imageio-ffmpeg, libx264 preset veryfast, yuv420p). Frames come from the env's frame callback every
+1/fps s of *simulated* time while the probe moves along the ray, so the motion is visible; after
+each touch the updated scene is held for ``hold_s``. The overlay (``env.unwrapped.set_overlay``)
+shows the chosen ray (blue), the contact points so far (black), the prior (blue ghost) and the
+current estimate (green ghost) over the true object (red, paper Fig. 1 colours). A text bar on every
+frame gives criterion, touch number and the current ADI.
 
 Render only in the main process of a program that never forks afterwards, or in children started
 with ``spawn`` (EGL + fork hangs); :mod:`agents.harness.batch` does the latter.
@@ -187,6 +186,7 @@ def record_episode(
         macro_block_size=MACRO_BLOCK,
         quality=7,
         ffmpeg_log_level="error",
+        output_params=["-preset", "veryfast"],  # 4.0 vs 6.4 CPU-s of x264 per 30-touch video
     )
     hooks = _VideoHooks(runner, writer, spec, hold_s)
     env = runner.env.unwrapped
