@@ -32,6 +32,7 @@ import trimesh
 
 from agents.belief import PoseBelief, SensorModel, systematic, tip_travel
 from agents.candidates import BoxRaySampler
+from agents.config import BeliefAgentConfig
 from agents.information import touch_information
 from agents.planner import RayCaster, hypothetical_contacts
 from tiqf import TIQF
@@ -48,20 +49,13 @@ class BeliefAgent:
         choice: ``"mi"`` (expected information) or ``"random"`` (a random hit at the estimate).
         rng: the agent's only source of randomness (None: a fresh generator).
         n_candidates: candidate rays per decision.
-        n_hypotheses: K, hypotheses of the belief; n_plan: hypotheses scored per decision.
-        noise_std: contact noise std per axis (m), as the env's ``noise_std``.
-        tip_radius: the probe tip's radius (m), as the env's ``tip_radius``.
-        translation_range, rotation_range_deg: the prior's support (m, deg per Euler axis),
-            as the env's ``prior_translation_range`` and ``prior_rotation_range_deg``.
-        min_tiqf_points: contacts before TIQF refines the belief's best pose.
-        n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
-        belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
-        estimator, plan_sigma, hit_offset, aim: the estimate (``"mean"`` of the best mode or
-            ``"best"`` hypothesis), the planning noise factor, the candidate pool's sideways
-            check (m), and where the candidates aim (``"belief"`` or ``"estimate"``); the
-            defaults are the measured best (README, Current limits).
+        config: the agent's settings (:class:`agents.config.BeliefAgentConfig`; default: its
+            defaults; the harness fills in the env's, :func:`agents.config.belief_agent_kwargs`).
+        **settings: fields of :class:`agents.config.BeliefAgentConfig` replacing ``config``'s
+            (e.g. ``n_hypotheses=200``); ValueError names an unknown one.
 
     Attributes:
+        config: the :class:`agents.config.BeliefAgentConfig` in use.
         tiqf_wins: how often TIQF's refinement beat the belief's pose (diagnostic; ~16 % of the
             refinements on 10 bunny episodes x 20 touches).
     """
@@ -73,56 +67,37 @@ class BeliefAgent:
         rng: np.random.Generator | None = None,
         n_candidates: int = 500,
         *,
-        n_hypotheses: int = 500,
-        n_plan: int = 64,
-        noise_std: float = 0.005,
-        tip_radius: float = 0.004,
-        translation_range: float = 0.05,
-        rotation_range_deg: float = 30.0,
-        min_tiqf_points: int = 4,
-        estimator: str = "mean",
-        plan_sigma: float = 1.0,
-        hit_offset: float = 0.01,
-        aim: str = "belief",
-        n_model_points: int = 20000,
-        belief_kwargs: dict | None = None,
+        config: BeliefAgentConfig | None = None,
+        **settings,
     ) -> None:
         if not isinstance(object_mesh, trimesh.Trimesh):
             raise ValueError(f"object_mesh must be a trimesh.Trimesh, got {type(object_mesh)!r}")
         if choice not in CHOICES:
             raise ValueError(f"choice must be one of {CHOICES}, got {choice!r}")
-        for name, value, low in (("n_candidates", n_candidates, 1), ("n_plan", n_plan, 1),
-                                 ("min_tiqf_points", min_tiqf_points, 3)):  # fmt: skip
-            if not isinstance(value, int | np.integer) or value < low:
-                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if not isinstance(n_candidates, int | np.integer) or n_candidates < 1:
+            raise ValueError(f"n_candidates must be an integer >= 1, got {n_candidates!r}")
         if rng is not None and not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a np.random.Generator or None, got {type(rng)!r}")
+        self.config = cfg = BeliefAgentConfig.from_kwargs(config, **settings)
         self.criterion = "mi" if choice == "mi" else "mi_random"
         self.choice = choice
         self.rng = np.random.default_rng() if rng is None else rng
         self.mesh = object_mesh.copy()
-        self.n_candidates, self.n_plan = int(n_candidates), int(n_plan)
-        self.min_tiqf_points = int(min_tiqf_points)
-        self.estimator = estimator
-        self.plan_sigma = float(plan_sigma)
-        self.hit_offset = float(hit_offset)
-        if aim not in ("belief", "estimate"):
-            raise ValueError(f"aim must be 'belief' or 'estimate', got {aim!r}")
-        self.aim = aim
+        self.n_candidates = int(n_candidates)
         self.tiqf_wins = 0
-        self.sensor = SensorModel(noise_std=float(noise_std), tip_radius=float(tip_radius))
+        self.sensor = SensorModel(noise_std=float(cfg.noise_std), tip_radius=float(cfg.tip_radius))
         self.caster = RayCaster(self.mesh)
         self.sampler = BoxRaySampler(self.mesh.bounds)
         self.belief = PoseBelief(
-            self.caster, self.sensor, n_hypotheses,
-            translation_range=float(translation_range),
-            rotation_range=float(np.deg2rad(rotation_range_deg)),
-            **(belief_kwargs or {}),
+            self.caster, self.sensor, cfg.n_hypotheses,
+            translation_range=float(cfg.translation_range),
+            rotation_range=float(np.deg2rad(cfg.rotation_range_deg)),
+            **cfg.belief_kwargs,
         )  # fmt: skip
         model_points, _ = trimesh.sample.sample_surface_even(
-            self.mesh, n_model_points, seed=np.random.default_rng(0)
+            self.mesh, cfg.n_model_points, seed=np.random.default_rng(0)
         )
-        self.filter = TIQF(np.asarray(model_points), np.eye(4), noise_std=noise_std, restarts=0)
+        self.filter = TIQF(np.asarray(model_points), np.eye(4), noise_std=cfg.noise_std, restarts=0)
         self._estimate: np.ndarray | None = None
         self._points = np.empty((0, 3))
         self._last_action: np.ndarray | None = None
@@ -175,21 +150,21 @@ class BeliefAgent:
         where the object may be, not only where the estimate says (a small object far from the
         estimate is otherwise missed by most rays)."""
         C = self.n_candidates
-        if self.aim == "estimate":
+        if self.config.aim == "estimate":
             rays = self.sampler.sample(T, C, self.rng)  # (C, 6)
-            hits = hypothetical_contacts(self.caster, rays, T, 0.3, self.hit_offset)
+            hits = hypothetical_contacts(self.caster, rays, T, 0.3, self.config.hit_offset)
             return rays, np.isfinite(hits[:, 0])
         pick = systematic(self.belief.weights, C, self.rng)
         rays, o_obj, d_obj = self.sampler.sample_at(self.belief.poses[pick], self.rng)
-        return rays, self.caster.robust_hits_object_frame(o_obj, d_obj, self.hit_offset, 0.3)
+        return rays, self.caster.robust_hits_object_frame(o_obj, d_obj, self.config.hit_offset, 0.3)
 
     def information(self, rays: np.ndarray) -> np.ndarray:
         """I(Z; K) (C,) nats of candidate rays (C, 6) over ``n_plan`` hypotheses drawn by weight."""
         b = self.belief
         w = b.weights
-        if b.K > self.n_plan:  # systematic draws by weight: equal weights, duplicates add up
-            pick = systematic(w, self.n_plan, self.rng)
-            poses, w = b.poses[pick], np.full(self.n_plan, 1.0 / self.n_plan)
+        if b.K > self.config.n_plan:  # systematic draws by weight: equal weights, duplicates add up
+            pick = systematic(w, self.config.n_plan, self.rng)
+            poses, w = b.poses[pick], np.full(self.config.n_plan, 1.0 / self.config.n_plan)
         else:
             poses = b.poses
         travel, cos_inc = tip_travel(self.caster, rays, poses, self.sensor.tip_radius)
@@ -197,7 +172,7 @@ class BeliefAgent:
         # times cos θ: compare predictions in that coordinate (mean cos θ of the ray's hits).
         hit = np.isfinite(travel)
         cos_ray = np.where(hit, cos_inc, 0.0).sum(axis=0) / np.maximum(hit.sum(axis=0), 1)
-        return touch_information(travel * cos_ray, w, self.plan_sigma * self.sensor.std)
+        return touch_information(travel * cos_ray, w, self.config.plan_sigma * self.sensor.std)
 
     def observe(self, obs: dict) -> None:
         """Update the belief with the touch just made; refine the estimate with TIQF."""
@@ -224,8 +199,8 @@ class BeliefAgent:
         """The belief's best pose, or TIQF's registration from it if the likelihood prefers it."""
         if len(self._points) == 0:
             return self.belief.prior.copy()  # nothing touched: the support's centre
-        best = self.belief.best() if self.estimator == "best" else self.belief.mode_mean()
-        if len(self._points) < self.min_tiqf_points:
+        best = self.belief.best() if self.config.estimator == "best" else self.belief.mode_mean()
+        if len(self._points) < self.config.min_tiqf_points:
             return best
         self.filter.reset(best)
         refined = self.filter.update(self._points)

@@ -43,8 +43,23 @@ def _bad(name: str, value, want: str) -> ValueError:
     return ValueError(f"{name} must be {want}, got {value!r}")
 
 
+class _Settings:
+    """``from_kwargs`` for the agents' configuration dataclasses."""
+
+    @classmethod
+    def from_kwargs(cls, config=None, **kwargs):
+        """``config`` (default: the defaults) with the fields in ``kwargs`` replaced; ValueError
+        naming any keyword that is not a field."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(kwargs) - names)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} settings {unknown}; expected {sorted(names)}")
+        base = asdict(config) if config is not None else {}
+        return cls(**(base | kwargs))
+
+
 @dataclass(frozen=True)
-class TouchAgentConfig:
+class TouchAgentConfig(_Settings):
     """Every setting of the paper agents (:class:`agents.agent.TouchAgent`) besides the candidate
     and random-touch counts; the defaults are the ``"default"`` preset at the paper's settings.
 
@@ -94,20 +109,67 @@ class TouchAgentConfig:
         if not isinstance(self.tiqf_kwargs, dict):
             raise _bad("tiqf_kwargs", self.tiqf_kwargs, "a dict of tiqf.TIQF arguments")
 
-    @classmethod
-    def from_kwargs(cls, config: TouchAgentConfig | None = None, **kwargs) -> TouchAgentConfig:
-        """``config`` (default: the defaults) with the fields in ``kwargs`` replaced; ValueError
-        naming any keyword that is not a field."""
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(kwargs) - names)
-        if unknown:
-            raise ValueError(f"unknown TouchAgent settings {unknown}; expected {sorted(names)}")
-        base = asdict(config) if config is not None else {}
-        return cls(**(base | kwargs))
-
     def tiqf_settings(self) -> dict:
         """The restart settings given to :class:`tiqf.TIQF`: the agents' over TIQF's own."""
         return DEFAULT_TIQF_KWARGS | self.tiqf_kwargs
+
+
+@dataclass(frozen=True)
+class BeliefAgentConfig(_Settings):
+    """Every setting of the belief agents (:class:`agents.belief_agent.BeliefAgent`) besides the
+    choice rule and the candidate count; the defaults are the measured best at the paper's
+    settings (README, Current limits); the first four come from the env
+    (:func:`belief_agent_kwargs`).
+
+    Attributes:
+        noise_std: contact noise std per axis (m), as the env's ``noise_std``.
+        tip_radius: the probe tip's radius (m), as the env's ``tip_radius``.
+        translation_range, rotation_range_deg: the prior's support (m, deg per Euler axis), as the
+            env's ``prior_translation_range`` and ``prior_rotation_range_deg``.
+        n_hypotheses: K, hypotheses of the belief; n_plan: hypotheses scored per decision.
+        min_tiqf_points: contacts before TIQF refines the belief's best pose.
+        estimator: ``"mean"`` (posterior mean of the best mode) or ``"best"`` (the best hypothesis).
+        plan_sigma: factor on the sensor's noise in the planning outcome bins.
+        hit_offset: sideways check of the candidate pool (m).
+        aim: where the candidates aim: ``"belief"`` (its hypotheses) or ``"estimate"``.
+        n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
+        belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
+    """
+
+    noise_std: float = 0.005
+    tip_radius: float = 0.004
+    translation_range: float = 0.05
+    rotation_range_deg: float = 30.0
+    n_hypotheses: int = 500
+    n_plan: int = 64
+    min_tiqf_points: int = 4
+    estimator: str = "mean"
+    plan_sigma: float = 1.0
+    hit_offset: float = 0.01
+    aim: str = "belief"
+    n_model_points: int = 20000
+    belief_kwargs: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        lows = {"n_hypotheses": 2, "n_plan": 1, "min_tiqf_points": 3, "n_model_points": 3}
+        for name, low in lows.items():
+            value = getattr(self, name)
+            if not (isinstance(value, numbers.Integral) and value >= low):
+                raise _bad(name, value, f"an integer >= {low}")
+        for name in ("noise_std", "tip_radius", "plan_sigma"):
+            value = getattr(self, name)
+            if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0.0):
+                raise _bad(name, value, "a finite number > 0")
+        for name in ("translation_range", "rotation_range_deg", "hit_offset"):
+            value = getattr(self, name)
+            if not (isinstance(value, numbers.Real) and math.isfinite(value) and value >= 0.0):
+                raise _bad(name, value, "a finite number >= 0")
+        if self.estimator not in ("mean", "best"):
+            raise _bad("estimator", self.estimator, "'mean' or 'best'")
+        if self.aim not in ("belief", "estimate"):
+            raise _bad("aim", self.aim, "'belief' or 'estimate'")
+        if not isinstance(self.belief_kwargs, dict):
+            raise _bad("belief_kwargs", self.belief_kwargs, "a dict of PoseBelief arguments")
 
 
 @dataclass(frozen=True)

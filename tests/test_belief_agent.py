@@ -60,6 +60,10 @@ def test_bad_arguments_raise():
         BeliefAgent(MESH, choice="entropy")
     with pytest.raises(ValueError, match="n_plan"):
         BeliefAgent(MESH, n_plan=0)
+    with pytest.raises(ValueError, match="estimator"):  # was silently the mode mean
+        BeliefAgent(MESH, estimator="median")
+    with pytest.raises(ValueError, match="kappa"):  # an unknown setting is named
+        BeliefAgent(MESH, kappa=5.0)
     agent = BeliefAgent(MESH, n_candidates=10, n_hypotheses=20)
     with pytest.raises(ValueError, match="reset"):
         agent.act()

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import pytest
 
-from agents.config import PRESETS, EnvSettings, TouchAgentConfig, belief_agent_kwargs, get_preset
+from agents.config import (
+    PRESETS,
+    BeliefAgentConfig,
+    EnvSettings,
+    TouchAgentConfig,
+    belief_agent_kwargs,
+    get_preset,
+)
 from agents.harness.rollout import RolloutSettings
 
 
@@ -61,3 +68,20 @@ def test_touch_agent_config_is_the_one_place_for_settings():
                       ("tiqf_kwargs", [("restarts", 2)])]:  # fmt: skip
         with pytest.raises(ValueError, match=name):
             TouchAgentConfig(**{name: bad})
+
+
+def test_belief_agent_config_takes_the_env_and_checks_every_field():
+    env = EnvSettings(0.002, 0.005, 0.04, 20.0)
+    cfg = BeliefAgentConfig(**belief_agent_kwargs(env))
+    assert (cfg.noise_std, cfg.tip_radius, cfg.translation_range, cfg.rotation_range_deg) == (
+        0.002, 0.005, 0.04, 20.0)  # fmt: skip
+    assert BeliefAgentConfig.from_kwargs(cfg, n_plan=32).n_plan == 32
+    with pytest.raises(ValueError, match="BeliefAgentConfig settings \\['n_moves'\\]"):
+        BeliefAgentConfig.from_kwargs(n_moves=3)
+    for name, bad in [("n_hypotheses", 1), ("n_plan", 0), ("min_tiqf_points", 2),
+                      ("n_model_points", 2.5), ("noise_std", 0.0), ("plan_sigma", float("inf")),
+                      ("hit_offset", -0.01), ("rotation_range_deg", float("nan")),
+                      ("estimator", "median"), ("aim", "prior"),
+                      ("belief_kwargs", None)]:  # fmt: skip
+        with pytest.raises(ValueError, match=name):
+            BeliefAgentConfig(**{name: bad})

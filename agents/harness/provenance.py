@@ -18,11 +18,9 @@ from importlib import metadata
 from pathlib import Path
 
 from agents import BeliefAgent, IcpEstimator, TouchAgent
-from agents.config import TouchAgentConfig
+from agents.config import BeliefAgentConfig, TouchAgentConfig
 from agents.harness.rollout import RolloutSettings
 from tiqf.metrics import object_diameter
-
-_CONFIG_FIELDS = {f.name for f in fields(TouchAgentConfig)}
 
 PACKAGES = (
     "tactilepose",
@@ -95,6 +93,16 @@ def _defaults(func) -> dict:
     return {p.name: p.default for p in params if p.default is not inspect.Parameter.empty}
 
 
+def _full_kwargs(agent_cls, config_cls, kwargs: dict) -> dict:
+    """Every argument an agent gets: its keyword defaults, ``kwargs``, and its configuration
+    dataclass expanded field by field (``config_cls`` with the fields in ``kwargs`` set)."""
+    args = _defaults(agent_cls.__init__) | kwargs
+    names = {f.name for f in fields(config_cls)}
+    own = {k: args.pop(k) for k in list(args) if k in names}
+    args.pop("rng", None)
+    return args | asdict(config_cls.from_kwargs(args.pop("config"), **own))
+
+
 def describe_object_and_defaults(settings: RolloutSettings) -> dict:
     """Object diameter (m) and the full env and agent arguments (defaults + these settings).
 
@@ -111,12 +119,8 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
         env_args = _defaults(type(env.unwrapped).__init__) | kwargs
     finally:
         env.close()
-    touch = _defaults(TouchAgent.__init__) | settings.agent_kwargs("random")
-    own = {k: touch.pop(k) for k in list(touch) if k in _CONFIG_FIELDS}
-    agent_args = touch | asdict(TouchAgentConfig.from_kwargs(touch.pop("config"), **own))
-    belief_args = _defaults(BeliefAgent.__init__) | settings.agent_kwargs("mi")
-    for args in (agent_args, belief_args):
-        args.pop("rng", None)
+    agent_args = _full_kwargs(TouchAgent, TouchAgentConfig, settings.agent_kwargs("random"))
+    belief_args = _full_kwargs(BeliefAgent, BeliefAgentConfig, settings.agent_kwargs("mi"))
     return {
         "object_diameter_m": diameter,
         "env_kwargs": env_args,
