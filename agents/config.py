@@ -43,6 +43,27 @@ def _bad(name: str, value, want: str) -> ValueError:
     return ValueError(f"{name} must be {want}, got {value!r}")
 
 
+def _check_reals(cfg, names: tuple[str, ...], strict: bool, none_ok: bool = False) -> None:
+    """ValueError unless each field ``names`` of ``cfg`` is a finite real > 0 (``strict``) or >= 0
+    (None allowed if ``none_ok``)."""
+    for name in names:
+        value = getattr(cfg, name)
+        if none_ok and value is None:
+            continue
+        ok = isinstance(value, numbers.Real) and math.isfinite(value)
+        if not (ok and (value > 0.0 if strict else value >= 0.0)):
+            want = f"a finite number {'>' if strict else '>='} 0" + (" or None" if none_ok else "")
+            raise _bad(name, value, want)
+
+
+def _check_integers(cfg, lows: dict[str, int]) -> None:
+    """ValueError unless each field of ``cfg`` named in ``lows`` is an integer >= its bound."""
+    for name, low in lows.items():
+        value = getattr(cfg, name)
+        if not (isinstance(value, numbers.Integral) and value >= low):
+            raise _bad(name, value, f"an integer >= {low}")
+
+
 class _Settings:
     """``from_kwargs`` for the agents' configuration dataclasses."""
 
@@ -88,24 +109,13 @@ class TouchAgentConfig(_Settings):
     tiqf_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        finite = {k: v for k, v in asdict(self).items() if isinstance(v, float | int)}
-        for name, value in finite.items():
-            if not math.isfinite(value):
-                raise _bad(name, value, "finite")
-        if not self.noise_std > 0.0:
-            raise _bad("noise_std", self.noise_std, "a length > 0 m")
-        if not -1.0 <= self.min_incidence_cos < 1.0:
+        _check_reals(self, ("noise_std", "pose_inflation"), strict=True)
+        _check_reals(self, ("hit_offset",), strict=False)
+        _check_reals(self, ("free_space_margin", "prior_max_deg"), strict=True, none_ok=True)
+        _check_integers(self, {"pose_samples": 1})
+        ok = isinstance(self.min_incidence_cos, numbers.Real)
+        if not (ok and -1.0 <= self.min_incidence_cos < 1.0):
             raise _bad("min_incidence_cos", self.min_incidence_cos, "in [-1, 1)")
-        if not self.hit_offset >= 0.0:
-            raise _bad("hit_offset", self.hit_offset, "a length >= 0 m")
-        if not (isinstance(self.pose_samples, numbers.Integral) and self.pose_samples >= 1):
-            raise _bad("pose_samples", self.pose_samples, "an integer >= 1")
-        if not self.pose_inflation > 0.0:
-            raise _bad("pose_inflation", self.pose_inflation, "a factor > 0")
-        if self.free_space_margin is not None and not self.free_space_margin > 0.0:
-            raise _bad("free_space_margin", self.free_space_margin, "a length > 0 m or None")
-        if self.prior_max_deg is not None and not self.prior_max_deg > 0.0:
-            raise _bad("prior_max_deg", self.prior_max_deg, "an angle > 0 deg or None")
         if not isinstance(self.tiqf_kwargs, dict):
             raise _bad("tiqf_kwargs", self.tiqf_kwargs, "a dict of tiqf.TIQF arguments")
 
@@ -151,19 +161,11 @@ class BeliefAgentConfig(_Settings):
     belief_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        lows = {"n_hypotheses": 2, "n_plan": 1, "min_tiqf_points": 3, "n_model_points": 3}
-        for name, low in lows.items():
-            value = getattr(self, name)
-            if not (isinstance(value, numbers.Integral) and value >= low):
-                raise _bad(name, value, f"an integer >= {low}")
-        for name in ("noise_std", "tip_radius", "plan_sigma"):
-            value = getattr(self, name)
-            if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0.0):
-                raise _bad(name, value, "a finite number > 0")
-        for name in ("translation_range", "rotation_range_deg", "hit_offset"):
-            value = getattr(self, name)
-            if not (isinstance(value, numbers.Real) and math.isfinite(value) and value >= 0.0):
-                raise _bad(name, value, "a finite number >= 0")
+        _check_integers(
+            self, {"n_hypotheses": 2, "n_plan": 1, "min_tiqf_points": 3, "n_model_points": 3}
+        )
+        _check_reals(self, ("noise_std", "tip_radius", "plan_sigma"), strict=True)
+        _check_reals(self, ("translation_range", "rotation_range_deg", "hit_offset"), strict=False)
         if self.estimator not in ("mean", "best"):
             raise _bad("estimator", self.estimator, "'mean' or 'best'")
         if self.aim not in ("belief", "estimate"):
@@ -189,13 +191,8 @@ class EnvSettings:
     prior_rotation_range_deg: float = 30.0
 
     def __post_init__(self) -> None:
-        for name, value in asdict(self).items():
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name}={value!r}: expected a finite number >= 0")
-        if self.noise_std <= 0.0 or self.tip_radius <= 0.0:
-            raise ValueError(
-                f"noise_std={self.noise_std!r} and tip_radius={self.tip_radius!r} must be > 0 m"
-            )
+        _check_reals(self, ("noise_std", "tip_radius"), strict=True)
+        _check_reals(self, ("prior_translation_range", "prior_rotation_range_deg"), strict=False)
 
 
 @dataclass(frozen=True)
