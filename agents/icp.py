@@ -93,8 +93,8 @@ class IcpEstimator:
             m, n = self.model_points[index], self.model_normals[index]
             along = np.einsum("ij,ij->i", moved - m, n)  # (p − m)·n, signed plane distance
             target = moved - along[:, None] * n  # foot of p on the tangent plane at m
-            step, _, _ = trimesh.registration.procrustes(
-                moved, target, reflection=False, scale=False
+            step = trimesh.registration.procrustes(
+                moved, target, reflection=False, scale=False, return_cost=False
             )
             M = step @ M
             cost = float(np.abs(along).mean())

@@ -37,6 +37,27 @@ def test_add_and_adi_match_brute_force():
     assert metrics.adi(T_gt, T_est, pts) <= metrics.add(T_gt, T_est, pts)
 
 
+def test_pose_errors_equal_each_metric_bit_for_bit():
+    """pose_errors is the rollout's one call per estimate: every value exactly as its function."""
+    rng = np.random.default_rng(3)
+    pts = bunny_points(300, seed=2)
+    tree = cKDTree(pts)
+    for i in range(200):
+        T_gt = transform(random_rotation(rng), rng.normal(size=3))
+        deg = (1e-4, 1.0, 30.0, 180.0)[i % 4]
+        T_est = T_gt if i % 9 == 0 else T_gt @ random_offset(rng, deg, 0.02)
+        each = (
+            metrics.translation_error(T_gt, T_est),
+            metrics.rotation_error_deg(T_gt, T_est),
+            metrics.add(T_gt, T_est, pts),
+            metrics.adi(T_gt, T_est, pts, tree=tree),
+        )
+        assert metrics.pose_errors(T_gt, T_est, pts, tree) == each
+        assert metrics.pose_errors(T_gt, T_est, pts) == each  # its own tree
+        no_add = metrics.pose_errors(T_gt, T_est, pts, tree, with_add=False)
+        assert np.isnan(no_add[2]) and no_add[:2] + no_add[3:] == each[:2] + each[3:]
+
+
 def test_identical_poses_and_pure_translation():
     pts = bunny_points(200, seed=6)
     T = transform(random_rotation(np.random.default_rng(1)), (0.1, -0.2, 0.3))
@@ -97,6 +118,13 @@ def test_diameter():
             "tree",
         ),
         (lambda: metrics.translation_error(np.eye(4), np.zeros((4, 4))), "last row"),
+        (lambda: metrics.pose_errors(np.eye(4), 2 * np.eye(4), np.zeros((5, 3))), "last row"),
+        (
+            lambda: metrics.pose_errors(
+                np.eye(4), np.eye(4), np.zeros((5, 3)), cKDTree(np.ones((4, 3)))
+            ),
+            "tree",
+        ),
     ],
 )
 def test_bad_input_raises(call, text):

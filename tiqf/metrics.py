@@ -18,8 +18,11 @@ from tiqf.validation import check_points
 
 def _relative(T_gt, T_est) -> np.ndarray:
     """T_est⁻¹ T_gt (4, 4): maps object points placed by T_gt into T_est's object frame."""
-    T_gt = check_transform(T_gt, "T_gt")
-    T_est = check_transform(T_est, "T_est")
+    return _relative_of(check_transform(T_gt, "T_gt"), check_transform(T_est, "T_est"))
+
+
+def _relative_of(T_gt: np.ndarray, T_est: np.ndarray) -> np.ndarray:
+    """:func:`_relative` of transforms already checked."""
     R, t = T_est[:3, :3], T_est[:3, 3]
     inv = np.eye(4)
     inv[:3, :3], inv[:3, 3] = R.T, -R.T @ t
@@ -41,13 +44,39 @@ def adi(T_gt, T_est, points, tree: cKDTree | None = None) -> float:
         tree: optional ``cKDTree(points)`` to reuse over many calls (built here otherwise).
     """
     pts = check_points(points, "points", single=False)
-    if tree is None:
-        tree = cKDTree(pts)
-    elif tree.n != len(pts) or tree.m != 3:
-        raise ValueError(f"tree must be cKDTree(points) over {len(pts)} points, got n={tree.n}")
+    tree = _checked_tree(pts, tree)
     T = _relative(T_gt, T_est)  # the nearest T_est q to T_gt p is the nearest q to T_est⁻¹ T_gt p
     dist, _ = tree.query(pts @ T[:3, :3].T + T[:3, 3])
     return float(np.mean(dist))
+
+
+def _checked_tree(pts: np.ndarray, tree: cKDTree | None) -> cKDTree:
+    if tree is None:
+        return cKDTree(pts)
+    if tree.n != len(pts) or tree.m != 3:
+        raise ValueError(f"tree must be cKDTree(points) over {len(pts)} points, got n={tree.n}")
+    return tree
+
+
+def pose_errors(
+    T_gt, T_est, points, tree: cKDTree | None = None, with_add: bool = True
+) -> tuple[float, float, float, float]:
+    """(:func:`translation_error` m, :func:`rotation_error_deg`, :func:`add` m, :func:`adi` m).
+
+    Each value is bit for bit what its own function returns; here the two transforms are checked
+    once and the model points (M, 3) moved once for ADD and ADI. ``with_add=False``: ADD is NaN.
+    """
+    pts = check_points(points, "points", single=False)
+    tree = _checked_tree(pts, tree)
+    T_gt = check_transform(T_gt, "T_gt")
+    T_est = check_transform(T_est, "T_est")
+    q_est, q_gt = from_matrix(np.stack([T_est[:3, :3], T_gt[:3, :3]]))
+    position = float(np.linalg.norm(T_gt[:3, 3] - T_est[:3, 3]))
+    rotation = float(np.degrees(angle_between(q_est, q_gt)))
+    T = _relative_of(T_gt, T_est)
+    moved = pts @ T[:3, :3].T + T[:3, 3]  # T_est⁻¹ T_gt p
+    add_m = float(np.mean(np.linalg.norm(moved - pts, axis=1))) if with_add else float("nan")
+    return position, rotation, add_m, float(np.mean(tree.query(moved)[0]))
 
 
 def rotation_error_deg(T_gt, T_est) -> float:

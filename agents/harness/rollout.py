@@ -226,6 +226,7 @@ class EpisodeRunner:
         # ICP starts when TIQF does: at contact n_random_touches + 1 (>= 3 points for Procrustes).
         self.icp = IcpEstimator(self.mesh, min_points=max(3, settings.n_random_touches + 1))
         self._agents: dict = {}
+        self._errors: dict = {}  # (T_gt, T_est, add) bytes -> errors() of the last few calls
 
     def agent(self, criterion: str, rng: np.random.Generator):
         """The agent for ``criterion``: built once per runner (embree BVH, 20 000 model points,
@@ -237,16 +238,23 @@ class EpisodeRunner:
             )
         return self._agents[criterion]
 
-    def errors(self, T_gt: np.ndarray, T_est: np.ndarray) -> tuple[float, float, float, float]:
-        """(position m, rotation deg, ADD m, ADI m) of ``T_est`` against ``T_gt`` (4x4 each)."""
+    def errors(
+        self, T_gt: np.ndarray, T_est: np.ndarray, add: bool = True
+    ) -> tuple[float, float, float, float]:
+        """(position m, rotation deg, ADD m, ADI m) of ``T_est`` against ``T_gt`` (4x4 each).
 
-        pts = self.metric_points
-        return (
-            float(metrics.translation_error(T_gt, T_est)),
-            float(metrics.rotation_error_deg(T_gt, T_est)),
-            float(metrics.add(T_gt, T_est, pts)),
-            float(metrics.adi(T_gt, T_est, pts, tree=self._metric_tree)),
-        )
+        ``add=False`` skips ADD (NaN in its place). The last few answers are kept: a touch that
+        misses leaves both estimates where they were, so their errors are looked up, not redone.
+        """
+
+        key = (T_gt.tobytes(), np.asarray(T_est, dtype=np.float64).tobytes(), add)
+        if key in self._errors:
+            return self._errors[key]
+        value = metrics.pose_errors(T_gt, T_est, self.metric_points, self._metric_tree, add)
+        if len(self._errors) >= 4:  # the agent's and the ICP estimate, this touch and the last
+            del self._errors[next(iter(self._errors))]
+        self._errors[key] = value
+        return value
 
     def run(self, spec: EpisodeSpec, hooks: EpisodeHooks | None = None) -> list[dict]:
         """Play one episode; returns ``settings.touches`` rows keyed by :data:`CSV_COLUMNS`."""
@@ -271,7 +279,7 @@ class EpisodeRunner:
             if contact:
                 T_icp = self.icp.update(np.asarray(obs["point"], dtype=np.float64)[None])
             pos, rot, add, adi = self.errors(T_gt, agent.estimate)
-            icp_pos, icp_rot, _, icp_adi = self.errors(T_gt, T_icp)
+            icp_pos, icp_rot, _, icp_adi = self.errors(T_gt, T_icp, add=False)
             row = {
                 "criterion": spec.criterion,
                 "run": int(spec.run),
