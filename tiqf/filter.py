@@ -123,9 +123,10 @@ class TIQF:
                 raise ValueError(f"{name} must be {want}, got {value!r}")
         self.model_points = model
         self.point_range = point_range(model)  # plausible distance from the estimate (m)
-        # Sliding-midpoint splits and uncompacted boxes: the same answers, ~40 % faster for the
-        # far-off points of restart hypotheses (measured on the bench's queries).
-        self._tree = cKDTree(model, balanced_tree=False, compact_nodes=False)
+        # Sliding-midpoint splits, uncompacted boxes and leaves of 48: the same answers, ~40 % and
+        # another ~15 % faster for the far-off points of restart hypotheses (measured on the
+        # bench's and the paper table's queries; the near queries of single hypotheses: the same).
+        self._tree = cKDTree(model, leafsize=48, balanced_tree=False, compact_nodes=False)
         probe = model[:: max(1, len(model) // 2000)]  # median sample spacing h from <= 2000 points
         spacing = float(np.median(self._tree.query(probe, k=2)[0][:, 1]))
         self.rho, self.sigma0 = float(rho), float(sigma0)

@@ -23,6 +23,7 @@ summary and plots of what finished are written before the interrupt goes on; any
 from __future__ import annotations
 
 import os
+import threading
 import time
 from collections.abc import Callable
 from contextlib import closing
@@ -234,6 +235,21 @@ def _finish(plan: BatchPlan, stream: rd.CsvStream, ran: int, wall: float, report
     return episodes
 
 
+def _prefetch_report_modules() -> None:
+    """Import the report's libraries (scipy.stats, matplotlib: ~1 s) in a daemon thread while
+    the workers run the episodes, so that the report at the end does not wait for them."""
+
+    def load() -> None:
+        try:
+            import matplotlib.pyplot  # noqa: F401
+
+            import agents.harness.report  # noqa: F401
+        except Exception:  # noqa: BLE001, S110  (the report imports them again and raises there)
+            pass
+
+    threading.Thread(target=load, name="report-imports", daemon=True).start()
+
+
 def execute_batch(
     plan: BatchPlan, progress: Callable[[int, int, Job], None] | None = None, report: bool = True
 ) -> BatchResult:
@@ -256,6 +272,8 @@ def execute_batch(
     rd.write_json_atomic(out / "config.json", plan.cfg)
     stream = rd.CsvStream(out / "results.csv", plan.kept)
     ran = 0
+    if report and plan.jobs and config.backend != "serial":
+        _prefetch_report_modules()
     try:
         if plan.jobs:  # closing(): an exception here cancels the episodes not yet started
             with closing(RUNNERS[config.backend](plan.jobs, config)) as results:
