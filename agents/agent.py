@@ -62,6 +62,7 @@ from agents.planner import (
     lookahead_scores,
     sample_poses,
 )
+from agents.samples import even_samples
 from tiqf import TIQF
 from tiqf.divergences import DIVERGENCES
 from tiqf.measurement import tangent_basis
@@ -137,10 +138,7 @@ class TouchAgent:
         self._missed = False
         self.sampler = BoxRaySampler(self.mesh.bounds)
         self.caster = RayCaster(self.mesh)
-        model_points, _ = trimesh.sample.sample_surface_even(
-            self.mesh, N_MODEL_POINTS, seed=np.random.default_rng(MODEL_SEED)
-        )
-        self.model_points = np.asarray(model_points)  # (M, 3) object frame, m
+        self.model_points, _ = even_samples(self.mesh, N_MODEL_POINTS, MODEL_SEED)  # (M, 3) m
         self.filter = TIQF(  # ρ = 8 σ² (tiqf.rho_from_noise, docs/math.md)
             self.model_points,
             np.eye(4),

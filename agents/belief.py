@@ -111,13 +111,12 @@ class Surface:
     """
 
     def __init__(self, mesh, n_points: int = 5000) -> None:
-        import trimesh
         from scipy.spatial import cKDTree
 
-        points, faces = trimesh.sample.sample_surface_even(
-            mesh, n_points, seed=np.random.default_rng(0)
-        )
-        self.points = np.asarray(points)  # (M, 3) m
+        from agents.samples import even_samples
+
+        points, faces = even_samples(mesh, n_points, 0)
+        self.points = points  # (M, 3) m
         self.normals = np.asarray(mesh.face_normals)[faces]  # (M, 3) outward unit normals
         self.tree = cKDTree(self.points)
         self.gap = float(np.median(self.tree.query(self.points[:2000], k=2)[0][:, 1]))  # g, m

@@ -35,6 +35,7 @@ from agents.candidates import BoxRaySampler
 from agents.config import BeliefAgentConfig
 from agents.information import touch_information
 from agents.planner import RayCaster, hypothetical_contacts
+from agents.samples import even_samples
 from tiqf import TIQF
 from tiqf.quaternion import pose_to_matrix
 
@@ -94,10 +95,8 @@ class BeliefAgent:
             rotation_range=float(np.deg2rad(cfg.rotation_range_deg)),
             **cfg.belief_kwargs,
         )  # fmt: skip
-        model_points, _ = trimesh.sample.sample_surface_even(
-            self.mesh, cfg.n_model_points, seed=np.random.default_rng(0)
-        )
-        self.filter = TIQF(np.asarray(model_points), np.eye(4), noise_std=cfg.noise_std, restarts=0)
+        model_points, _ = even_samples(self.mesh, cfg.n_model_points, 0)
+        self.filter = TIQF(model_points, np.eye(4), noise_std=cfg.noise_std, restarts=0)
         self._estimate: np.ndarray | None = None
         self._points = np.empty((0, 3))
         self._last_action: np.ndarray | None = None
