@@ -52,7 +52,7 @@ import numpy as np
 import trimesh
 
 from agents.candidates import BoxRaySampler
-from agents.config import TouchAgentConfig
+from agents.config import Configured, TouchAgentConfig
 from agents.consistency import free_space_penalty, prior_support_penalty
 from agents.planner import (
     RayCaster,
@@ -84,7 +84,7 @@ def _check_rng(rng) -> np.random.Generator:
     return rng
 
 
-class TouchAgent:
+class TouchAgent(Configured):
     """Shared machinery of the touch agents; subclasses implement :meth:`_choose`.
 
     Args:

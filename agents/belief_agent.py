@@ -32,7 +32,7 @@ import trimesh
 
 from agents.belief import PoseBelief, SensorModel, systematic, tip_travel
 from agents.candidates import BoxRaySampler
-from agents.config import BeliefAgentConfig
+from agents.config import BeliefAgentConfig, Configured
 from agents.information import touch_information
 from agents.planner import RayCaster, hypothetical_contacts
 from agents.samples import even_samples
@@ -42,7 +42,7 @@ from tiqf.quaternion import pose_to_matrix
 CHOICES = ("mi", "random")
 
 
-class BeliefAgent:
+class BeliefAgent(Configured):
     """Pose-hypothesis belief + expected-information (or random) touches + TIQF refinement.
 
     Args:

@@ -79,6 +79,28 @@ class _Settings:
         return cls(**(base | kwargs))
 
 
+class Configured:
+    """Base of the agents that keep their settings in a frozen ``config`` dataclass.
+
+    ``agent.n_plan = 16`` would otherwise add an attribute nothing reads (the agent reads
+    ``agent.config.n_plan``) and change nothing, silently; here it raises AttributeError that
+    says how to change the setting: ``agent.config = dataclasses.replace(agent.config, ...)``.
+    """
+
+    def __setattr__(self, name: str, value) -> None:
+        config = self.__dict__.get("config")
+        if config is not None and name not in self.__dict__ and name in _field_names(config):
+            raise AttributeError(
+                f"{name!r} is a setting of {type(self).__name__}.config ({type(config).__name__}, "
+                f"frozen): use agent.config = dataclasses.replace(agent.config, {name}=...)"
+            )
+        super().__setattr__(name, value)
+
+
+def _field_names(config) -> frozenset[str]:
+    return frozenset(f.name for f in fields(config))
+
+
 @dataclass(frozen=True)
 class TouchAgentConfig(_Settings):
     """Every setting of the paper agents (:class:`agents.agent.TouchAgent`) besides the candidate

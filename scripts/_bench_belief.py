@@ -12,6 +12,7 @@ consistent, more is overconfident.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import os
 import tempfile
 import time
@@ -47,7 +48,8 @@ def mi_scaling(touches: int = 15, repeats: int = 15, seed: int = 0) -> dict:
     decide = {}
     for n_plan in (16, 32, 64, 128):
         for c in (125, 250, 500, 1000):
-            agent.n_plan, agent.n_candidates = n_plan, c
+            agent.config = dataclasses.replace(agent.config, n_plan=n_plan)
+            agent.n_candidates = c
             times = []
             for _ in range(repeats):  # act() leaves the belief as it is
                 agent.act()

@@ -85,3 +85,25 @@ def test_belief_agent_config_takes_the_env_and_checks_every_field():
                       ("belief_kwargs", None)]:  # fmt: skip
         with pytest.raises(ValueError, match=name):
             BeliefAgentConfig(**{name: bad})
+
+
+def test_setting_a_config_field_on_an_agent_raises_instead_of_doing_nothing():
+    """``agent.n_plan = 16`` used to add an unread attribute (the bench's mi scaling measured
+    n_plan = 64 four times); the way to change a setting is to replace the frozen config."""
+    import dataclasses
+
+    import numpy as np
+    import trimesh
+
+    from agents import make_agent
+
+    mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.05)
+    for name, field in (("mi", "n_plan"), ("kl", "noise_std")):
+        agent = make_agent(name, mesh, np.random.default_rng(0), n_candidates=8)
+        with pytest.raises(AttributeError, match=f"'{field}' is a setting of .*replace"):
+            setattr(agent, field, 16)
+        assert field not in vars(agent)
+        agent.config = dataclasses.replace(agent.config, **{field: 16})
+        assert getattr(agent.config, field) == 16
+        agent.n_candidates = 7  # an attribute of the agent itself
+        assert agent.n_candidates == 7
