@@ -38,13 +38,16 @@ def bench_touches(n_touches: int = 2000, seed: int = 0) -> dict:
     rays = face_rays(env.object_mesh, T, n_touches, rng)
     for a in rays[:50]:  # warm-up
         env.step(a)
-    points, sim_time = [], 0.0
+    points, sim_time, quarters = [], 0.0, []
     t0, c0 = time.perf_counter(), time.process_time()
-    for a in rays:
-        _, _, _, _, info = env.step(a)
-        sim_time += info["sim_time"]
-        if "true_point" in info:  # only with a contact
-            points.append(info["true_point"])
+    for part in np.array_split(rays, 4):  # the rate per quarter shows the machine's swings
+        q0 = time.perf_counter()
+        for a in part:
+            _, _, _, _, info = env.step(a)
+            sim_time += info["sim_time"]
+            if "true_point" in info:  # only with a contact
+                points.append(info["true_point"])
+        quarters.append(len(part) / (time.perf_counter() - q0))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     env.close()
     local = (np.asarray(points) - T[:3, 3]) @ T[:3, :3]
@@ -53,6 +56,7 @@ def bench_touches(n_touches: int = 2000, seed: int = 0) -> dict:
         "touches": n_touches,
         "touches_per_s": n_touches / wall,
         "touches_per_cpu_s": n_touches / cpu,  # robust to other load on the machine
+        "touches_per_s_by_quarter": quarters,  # the same rays in four parts, in order
         "wall_ms_per_touch": 1e3 * wall / n_touches,
         "contact_fraction": len(points) / n_touches,
         "sim_s_per_touch": sim_time / n_touches,

@@ -58,8 +58,11 @@ def _same(a: list, b: list) -> bool:
     return True
 
 
-def run(touches: int = 10_000, seed: int = 0, replay: int = 1_000) -> dict:
-    """The soak; JSON-able."""
+def run(touches: int = 10_000, seed: int = 0, replay: int = 1_000, warmup: int = WARMUP) -> dict:
+    """The soak; JSON-able. Memory growth is counted from touch ``warmup`` (< ``touches``) on."""
+    if not 0 < warmup < touches or not 0 < replay <= touches:
+        raise ValueError(f"need 0 < warmup < touches and 0 < replay <= touches, got {warmup=}, "
+                         f"{touches=}, {replay=}")  # fmt: skip
     probe_env = TactilePoseEnv()
     _, info = probe_env.reset(seed=seed)
     T, mesh = pose_to_matrix(info["object_pose"]), probe_env.object_mesh
@@ -72,7 +75,7 @@ def run(touches: int = 10_000, seed: int = 0, replay: int = 1_000) -> dict:
         state["warnings"] += int(env.data.warning.number.sum())
         if "true_point" in info:
             points[i] = info["true_point"]
-        if i + 1 == WARMUP:
+        if i + 1 == warmup:
             state["rss_warm"] = _rss_mb()
 
     t0 = time.perf_counter()
