@@ -174,14 +174,21 @@ def test_unwritable_out_and_missing_ray_are_one_line_errors(tmp_path):
     assert not out.exists()
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_then_refused_then_resume(tmp_path):
     """Ctrl-C: one line, finished rows and their summary kept; rerun refused; --resume finishes;
     --resume with another configuration refused, nothing changed. 100 runs (200 episodes of
-    ~30 ms): the interrupt is sent after the first episode, seconds before the batch could end;
-    once in the full suite the first one was lost (not reproduced alone), hence a second press."""
+    ~30 ms): the interrupt is sent after the first episode, seconds before the batch could end.
+    The child gets SIGINT's default action: a suite started as a shell's background job (``make
+    test &``) inherits SIGINT ignored (POSIX), and Python then rightly leaves Ctrl-C ignored too
+    (that lost both presses of an earlier version of this test, in a background rehearsal)."""
     out, runs = tmp_path / "out", "100"
     cmd = [sys.executable, SCRIPT, *TINY_ARGS, "--runs", runs, "--out", str(out)]
-    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)  # fmt: skip
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and proc.poll() is None:
         csv_path = out / "results.csv"

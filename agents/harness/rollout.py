@@ -229,8 +229,9 @@ class EpisodeRunner:
         self._errors: dict = {}  # (T_gt, T_est, add) bytes -> errors() of the last few calls
 
     def agent(self, criterion: str, rng: np.random.Generator):
-        """The agent for ``criterion``: built once per runner (embree BVH, 20 000 model points,
-        KD-tree: ~65 ms) and reused; ``reset(obs, rng=...)`` clears its episode state."""
+        """The agent for ``criterion``: built once per runner (embree BVH, KD-tree over the 20 000
+        model points that :mod:`agents.samples` draws once per process: ~15 ms, ~100 ms for the
+        first) and reused; ``reset(obs, rng=...)`` clears its episode state."""
 
         if criterion not in self._agents:
             self._agents[criterion] = make_agent(
