@@ -15,10 +15,20 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]  # outputs default under the repository
+
+# Ctrl-C before the first episode is acted on once the imports and checks are done: raised inside
+# trimesh's imports, a KeyboardInterrupt is swallowed there (it catches BaseException around its
+# optional imports), and the batch then ran to its end and failed in its report.
+_EARLY_INTERRUPTS: list[int] = []
+_DEFERRING = __name__ == "__main__"
+_DEFERRING = _DEFERRING and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+if _DEFERRING:
+    signal.signal(signal.SIGINT, lambda *_: _EARLY_INTERRUPTS.append(1))
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -149,6 +159,12 @@ def main(argv: list[str] | None = None) -> None:
         plan = _plan(args)
     except (ValueError, ImportError) as err:
         parser.error(str(err))
+    if _DEFERRING:  # from here on Ctrl-C interrupts the batch (keeping what finished)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        if _EARLY_INTERRUPTS:
+            print("rollouts.py: interrupted before the first episode; nothing was written",
+                  file=sys.stderr)  # fmt: skip
+            raise SystemExit(130)
     plans = getattr(plan, "plans", [plan])
     n = sum(len(p.jobs) for p in plans)
     out = plan.out

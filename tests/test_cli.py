@@ -178,6 +178,25 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.parametrize("delay_s", [0.15, 0.6])
+def test_ctrl_c_during_start_up_stops_cleanly(tmp_path, delay_s):
+    """Ctrl-C while the CLI imports and checks: exit 130 with one line, not swallowed (trimesh
+    catches BaseException around its imports: the batch then ran to its end, rc 1 in its report)."""
+    out = tmp_path / "out"
+    cmd = [sys.executable, SCRIPT, *TINY_ARGS, "--runs", "100", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)  # fmt: skip
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("rollouts.py: interrupted "), last
+    if "before the first episode" in last:
+        assert not out.exists()  # nothing was written
+
+
 def test_ctrl_c_then_refused_then_resume(tmp_path):
     """Ctrl-C: one line, finished rows and their summary kept; rerun refused; --resume finishes;
     --resume with another configuration refused, nothing changed. 100 runs (200 episodes of
