@@ -32,6 +32,7 @@ import dataclasses
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from agents.config import check_reals
 from agents.planner import RayCaster
 
 _MIN_COS = 0.2  # cos(incidence) floor of the tip model: r / cos θ stays <= 5 r at grazing rays
@@ -66,12 +67,8 @@ class SensorModel:
     normal_kappa: float = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("noise_std", "tip_radius", "model_std", "normal_kappa"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        if self.noise_std <= 0.0:
-            raise ValueError(f"noise_std must be > 0 m, got {self.noise_std!r}")
+        check_reals(self, ("noise_std",), strict=True)  # m
+        check_reals(self, ("tip_radius", "model_std", "normal_kappa"), strict=False)
         for name in ("outlier", "miss_eps"):
             value = getattr(self, name)
             if not (np.isfinite(value) and 0.0 < value < 1.0):

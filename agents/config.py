@@ -43,7 +43,7 @@ def _bad(name: str, value, want: str) -> ValueError:
     return ValueError(f"{name} must be {want}, got {value!r}")
 
 
-def _check_reals(cfg, names: tuple[str, ...], strict: bool, none_ok: bool = False) -> None:
+def check_reals(cfg, names: tuple[str, ...], strict: bool, none_ok: bool = False) -> None:
     """ValueError unless each field ``names`` of ``cfg`` is a finite real > 0 (``strict``) or >= 0
     (None allowed if ``none_ok``)."""
     for name in names:
@@ -56,7 +56,7 @@ def _check_reals(cfg, names: tuple[str, ...], strict: bool, none_ok: bool = Fals
             raise _bad(name, value, want)
 
 
-def _check_integers(cfg, lows: dict[str, int]) -> None:
+def check_integers(cfg, lows: dict[str, int]) -> None:
     """ValueError unless each field of ``cfg`` named in ``lows`` is an integer >= its bound."""
     for name, low in lows.items():
         value = getattr(cfg, name)
@@ -131,10 +131,10 @@ class TouchAgentConfig(_Settings):
     tiqf_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        _check_reals(self, ("noise_std", "pose_inflation"), strict=True)
-        _check_reals(self, ("hit_offset",), strict=False)
-        _check_reals(self, ("free_space_margin", "prior_max_deg"), strict=True, none_ok=True)
-        _check_integers(self, {"pose_samples": 1})
+        check_reals(self, ("noise_std", "pose_inflation"), strict=True)
+        check_reals(self, ("hit_offset",), strict=False)
+        check_reals(self, ("free_space_margin", "prior_max_deg"), strict=True, none_ok=True)
+        check_integers(self, {"pose_samples": 1})
         ok = isinstance(self.min_incidence_cos, numbers.Real)
         if not (ok and -1.0 <= self.min_incidence_cos < 1.0):
             raise _bad("min_incidence_cos", self.min_incidence_cos, "in [-1, 1)")
@@ -183,11 +183,11 @@ class BeliefAgentConfig(_Settings):
     belief_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        _check_integers(
+        check_integers(
             self, {"n_hypotheses": 2, "n_plan": 1, "min_tiqf_points": 3, "n_model_points": 3}
         )
-        _check_reals(self, ("noise_std", "tip_radius", "plan_sigma"), strict=True)
-        _check_reals(self, ("translation_range", "rotation_range_deg", "hit_offset"), strict=False)
+        check_reals(self, ("noise_std", "tip_radius", "plan_sigma"), strict=True)
+        check_reals(self, ("translation_range", "rotation_range_deg", "hit_offset"), strict=False)
         if self.estimator not in ("mean", "best"):
             raise _bad("estimator", self.estimator, "'mean' or 'best'")
         if self.aim not in ("belief", "estimate"):
@@ -213,8 +213,8 @@ class EnvSettings:
     prior_rotation_range_deg: float = 30.0
 
     def __post_init__(self) -> None:
-        _check_reals(self, ("noise_std", "tip_radius"), strict=True)
-        _check_reals(self, ("prior_translation_range", "prior_rotation_range_deg"), strict=False)
+        check_reals(self, ("noise_std", "tip_radius"), strict=True)
+        check_reals(self, ("prior_translation_range", "prior_rotation_range_deg"), strict=False)
 
 
 @dataclass(frozen=True)

@@ -25,8 +25,9 @@ ROOT = Path(__file__).resolve().parents[1]  # outputs default under the reposito
 # trimesh's imports, a KeyboardInterrupt is swallowed there (it catches BaseException around its
 # optional imports), and the batch then ran to its end and failed in its report.
 _EARLY_INTERRUPTS: list[int] = []
-_DEFERRING = __name__ == "__main__"
-_DEFERRING = _DEFERRING and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+_DEFERRING = __name__ == "__main__" and (
+    signal.getsignal(signal.SIGINT) is signal.default_int_handler
+)
 if _DEFERRING:
     signal.signal(signal.SIGINT, lambda *_: _EARLY_INTERRUPTS.append(1))
 

@@ -14,7 +14,6 @@ ICP baseline (fed the same contacts) after that touch, SI units except rotation 
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from typing import Protocol
 
@@ -23,7 +22,13 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from agents import AGENT_NAMES, BELIEF_AGENTS, IcpEstimator, make_agent
-from agents.config import EnvSettings, belief_agent_kwargs, get_preset
+from agents.config import (
+    EnvSettings,
+    belief_agent_kwargs,
+    check_integers,
+    check_reals,
+    get_preset,
+)
 from tiqf import metrics
 from tiqf.quaternion import pose_to_matrix
 
@@ -86,18 +91,9 @@ class RolloutSettings:
     fps: float = 20.0
 
     def __post_init__(self) -> None:
-        for name in ("touches", "candidates", "n_metric_points", "width", "height"):
-            v = getattr(self, name)
-            if not isinstance(v, int | np.integer) or v < 1:
-                raise ValueError(f"{name} must be a positive integer, got {v!r}")
-        if not isinstance(self.n_random_touches, int | np.integer) or self.n_random_touches < 0:
-            raise ValueError(
-                f"n_random_touches must be an integer >= 0, got {self.n_random_touches!r}"
-            )
-        if not (math.isfinite(self.noise_std) and self.noise_std > 0):
-            raise ValueError(f"noise_std must be a positive length in m, got {self.noise_std!r}")
-        if not (math.isfinite(self.fps) and self.fps > 0):
-            raise ValueError(f"fps must be a positive frame rate, got {self.fps!r}")
+        positive = ("touches", "candidates", "n_metric_points", "width", "height")
+        check_integers(self, dict.fromkeys(positive, 1) | {"n_random_touches": 0})
+        check_reals(self, ("noise_std", "fps"), strict=True)  # m, frames per s
 
         get_preset(self.preset)
         self.env_settings()  # validates the ranges and the tip radius
