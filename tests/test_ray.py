@@ -3,6 +3,7 @@ rows identical to the process backend's in every non-timing column; chunked epis
 
 import csv
 import os
+import re
 import signal
 import time
 from pathlib import Path
@@ -83,12 +84,16 @@ def test_dead_ray_actor_names_its_episodes(local_ray, tmp_path):
                          settings=TINY)  # fmt: skip
 
     def kill_actor(done, total, job):
-        if done == 1:  # chunk 1 (kl run 0) is in, the actor has chunk 2 (kl run 1)
-            (pid,) = actor_pids()
+        if done == 1:  # chunk 1 (kl run 0) is in; the actor runs a later chunk (tiny episodes:
+            (pid,) = actor_pids()  # it may have finished chunk 2 already, measured on an EPYC)
             os.kill(pid, signal.SIGKILL)
 
-    with pytest.raises(WorkerDied, match=r"episode kl run 1 \(seed \d+\): its Ray actor died"):
+    pattern = r"episode kl run ([1-3]) \(seed \d+\): its Ray actor died"
+    with pytest.raises(WorkerDied, match=pattern) as died:
         run_batch(config, tmp_path, progress=kill_actor)
     with open(tmp_path / "results.csv", newline="") as f:
-        assert len(list(csv.DictReader(f))) == TINY.touches  # the finished chunk is kept
+        rows = list(csv.DictReader(f))
+    lost = int(re.search(pattern, str(died.value)).group(1))
+    assert len(rows) >= TINY.touches and len(rows) % TINY.touches == 0  # finished chunks kept
+    assert {int(r["run"]) for r in rows} <= set(range(lost))  # none from the lost run on
     assert no_actors_left()
