@@ -12,10 +12,13 @@ Every bound is checked before MuJoCo sees the value, and the error names the key
 * ``travel_limit`` in (0, sqrt(3) m]: sqrt(3) m is the workspace's diagonal; no ray from inside the
   workspace reaches anything in it after a longer travel.
 * ``probe_speed``, ``approach_speed``, ``force_threshold`` finite and > 0; ``standoff`` >= 0.
-* ``prior_translation_range`` >= 0 and small enough that the search region stays inside the
-  workspace cube: the prior position lies within the range per axis of the true one (the world
-  origin), the region's radius is r_obj + sqrt(3) range + ``tip_radius`` + ``standoff``, so
-  range (1 + sqrt(3)) + r_obj + ``tip_radius`` + ``standoff`` <= 0.5 m (0.128 m for the bunny).
+* ``prior_translation_range`` >= 0 and ``truth_position_range`` >= 0 small enough that the search
+  region stays inside the workspace cube: the true position lies within ``truth_position_range``
+  per axis of the world origin (``envs.tasks``), the prior position within the prior's range per
+  axis of the true one, and the region's radius is r_obj + sqrt(3) range + ``tip_radius`` +
+  ``standoff``, so ``truth_position_range`` + range (1 + sqrt(3)) + r_obj + ``tip_radius`` +
+  ``standoff`` <= 0.5 m (for the bunny: range <= 0.128 m at the origin; ``truth_position_range``
+  <= 0.213 m with the ``standard`` task's 0.05 m range, <= 0.077 m with ``wide``'s 0.1 m).
 """
 
 from __future__ import annotations
@@ -69,8 +72,11 @@ def check_scalars(**kwargs) -> None:
         _check(name, value, low, high, low_open, unit)
 
 
-def check_geometry(r_obj: float, tip_radius: float, standoff: float, translation: float) -> None:
-    """The bounds that follow from the object's bounding radius ``r_obj`` (m) and the workspace."""
+def check_geometry(
+    r_obj: float, tip_radius: float, standoff: float, translation: float, position: float = 0.0
+) -> None:
+    """The bounds that follow from the object's bounding radius ``r_obj`` (m) and the workspace:
+    ``translation`` is the prior's range, ``position`` the truth's (m per axis)."""
     _check(
         "tip_radius",
         tip_radius,
@@ -86,10 +92,14 @@ def check_geometry(r_obj: float, tip_radius: float, standoff: float, translation
             f"standoff={standoff!r}: the search region does not fit in the workspace "
             f"[-0.5, 0.5]^3 m; expected r_obj + tip_radius + standoff <= 0.5 m"
         )
-    _check(
-        "prior_translation_range", translation, 0.0, room / (1.0 + math.sqrt(3.0)), False,
-        " m (the search region about the prior must stay inside the workspace)",
-    )  # fmt: skip
+    why = " m (the search region about the prior must stay inside the workspace)"
+    _check("prior_translation_range", translation, 0.0, room / (1.0 + math.sqrt(3.0)), False, why)
+    left = room - translation * (1.0 + math.sqrt(3.0))
+    why = (
+        f" m (with prior_translation_range={translation!r} m the search region about the prior "
+        "must stay inside the workspace)"
+    )
+    _check("truth_position_range", position, 0.0, left, False, why)
 
 
 def check_rendering(render_mode, width, height, camera) -> None:

@@ -83,6 +83,9 @@ class SceneRenderer:
         #: (centre (3,), radius) of the probe's search region (m, around the prior, never the
         #: truth): rays are drawn up to its far side; the env sets it at reset.
         self.search_region = (np.zeros(3), 0.0)
+        #: (3,) world point (m) whose depth sizes the overlays: the object's position (the
+        #: cameras look at it); the env sets it at reset.
+        self.focus = np.zeros(3)
         self.set_overlay()
 
     def set_overlay(self, estimate=None, initial=None, rays=(), points=()) -> None:
@@ -122,14 +125,14 @@ class SceneRenderer:
         mujoco.mj_kinematics(self.model, data)
         mujoco.mj_camlight(self.model, data)
         self._renderer.update_scene(data, camera=camera)
-        self._add_overlay_geoms(self._renderer.scene, self._frame_height_at_origin(data, camera))
+        self._add_overlay_geoms(self._renderer.scene, self._frame_height_at_focus(data, camera))
         return self._renderer.render()
 
-    def _frame_height_at_origin(self, data: mujoco.MjData, camera: str) -> float:
-        """Height (m) that the frame of ``camera`` spans at the depth of the world origin."""
+    def _frame_height_at_focus(self, data: mujoco.MjData, camera: str) -> float:
+        """Height (m) that the frame of ``camera`` spans at the depth of :attr:`focus`."""
         cam = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         forward = -data.cam_xmat[cam].reshape(3, 3)[:, 2]  # a camera looks along its local -z
-        depth = max(float(-data.cam_xpos[cam] @ forward), 1e-3)
+        depth = max(float((self.focus - data.cam_xpos[cam]) @ forward), 1e-3)
         return 2.0 * depth * np.tan(np.radians(self.model.cam_fovy[cam]) / 2.0)
 
     def _add_overlay_geoms(self, scene: mujoco.MjvScene, frame_height: float) -> None:

@@ -19,8 +19,8 @@
   ``probe/tip``; the capsule shaft ``probe/shaft`` trails along the ray inside the tip's swept
   volume, so it is visual only (it cannot touch first on an approach).
 - cameras ``overview`` (default), ``front``, ``side``, ``top`` (tilted 15 deg off vertical), all
-  aimed at the object's nominal position and zoomed to the object's size, whatever it is
-  (:func:`camera_poses`).
+  aimed at the object and zoomed to the object's size, whatever it is (:func:`camera_poses`);
+  the env moves them with the object's true position.
 
 :class:`SceneConfig` sets the timestep (and with it the contacts' ``solref``), the tip radius,
 travel, drive and frame size on the parsed files. Gravity is off: the object is fixed and the
@@ -36,6 +36,7 @@ import mujoco
 import numpy as np
 import trimesh
 from dm_control import mjcf
+from scipy.spatial.transform import Rotation
 
 from envs.object_mjcf import object_mjcf
 
@@ -87,6 +88,8 @@ class SceneConfig:
         width, height: largest offscreen frame size the model must support (pixels).
         multisamples: offscreen anti-aliasing samples; 0 by default, as with Mesa's CPU renderer
             (llvmpipe) 4 samples cut the frame rate from ~70 to ~30 frames per CPU-second.
+        framing: the orientations the cameras frame the object in: ``"upright"`` (any yaw) or
+            ``"uniform"`` (any rotation), as the task's ``truth_orientation``.
     """
 
     tip_radius: float = 0.004
@@ -98,6 +101,7 @@ class SceneConfig:
     width: int = 640
     height: int = 480
     multisamples: int = 0
+    framing: str = "upright"
 
 
 def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -115,28 +119,35 @@ def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
     return quat
 
 
-def camera_poses(vertices: np.ndarray, aspect: float) -> dict[str, tuple[np.ndarray, ...]]:
+def camera_poses(
+    vertices: np.ndarray, aspect: float, framing: str = "upright"
+) -> dict[str, tuple[np.ndarray, ...]]:
     """Position (3,), orientation quaternion (4,) and vertical field of view (deg, a float) of
-    each camera in :data:`CAMERAS`, in the world frame.
+    each camera in :data:`CAMERAS`, in the world frame, for the object at the world origin (the
+    env moves the cameras with the object's true position).
 
-    Each camera sits at its offset :data:`CAMERA_OFFSETS` from the centre of the object's bounding
-    cylinder (axis world z through the object frame's origin: the true pose is upright at the
-    origin with any yaw), looks at that centre and zooms so that the object, projected through
-    the pinhole camera at :data:`_FRAMING_YAWS` yaws, spans on average :data:`FRAME_FILL` of the
-    frame width, unless that would put part of it outside :data:`FRAME_LIMIT` of the frame at
-    some yaw (a tall object, e.g. the bottle, then fills the height instead). Zooming (a narrow
-    ``fovy``) rather than moving closer keeps the cameras out of the probe's reach: ray origins
-    lie ~0.2 m out and the shaft trails 0.2 m behind them.
+    Each camera sits at its offset :data:`CAMERA_OFFSETS` from a target, looks at it and zooms so
+    that the object, projected through the pinhole camera in the framing's orientations, spans on
+    average :data:`FRAME_FILL` of the frame width, unless that would put part of it outside
+    :data:`FRAME_LIMIT` of the frame in some orientation (a tall object, e.g. the bottle, then
+    fills the height instead). ``"upright"``: :data:`_FRAMING_YAWS` yaws about world z, the
+    target the centre of the object's bounding cylinder (axis world z through the object frame's
+    origin); ``"uniform"``: the 24 rotations of the cube's group, each at 4 yaws, the target the
+    object frame's origin. Zooming (a narrow ``fovy``) rather than moving closer keeps the
+    cameras out of the probe's reach: ray origins lie ~0.2 m out and the shaft trails 0.2 m
+    behind them.
 
     Args:
         vertices: (N, 3) object vertices in the object frame (m); its convex hull is enough.
         aspect: frame width / height.
+        framing: ``"upright"`` or ``"uniform"`` (:class:`SceneConfig`).
     """
     v = np.asarray(vertices, dtype=float)
-    target = np.array([0.0, 0.0, 0.5 * (v[:, 2].min() + v[:, 2].max())])
-    yaws = np.linspace(0.0, 2.0 * np.pi, _FRAMING_YAWS, endpoint=False)
-    c, s = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
-    turned = np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], 0 * c + v[:, 2]], -1)
+    turned = _framing_rotations(framing) @ v.T  # (orientation, xyz, vertex)
+    turned = np.swapaxes(turned, 1, 2)  # (orientation, vertex, xyz)
+    target = np.zeros(3)
+    if framing == "upright":
+        target[2] = 0.5 * (v[:, 2].min() + v[:, 2].max())
     poses = {}
     for name, offset in CAMERA_OFFSETS.items():
         pos = target + np.asarray(offset, dtype=float)
@@ -152,9 +163,22 @@ def camera_poses(vertices: np.ndarray, aspect: float) -> dict[str, tuple[np.ndar
     return poses
 
 
-def _add_cameras(world, vertices: np.ndarray, aspect: float) -> None:
-    """The cameras of :func:`camera_poses`, each aimed at the object's bounding-cylinder centre."""
-    for name, (pos, quat, fovy) in camera_poses(vertices, aspect).items():
+def _framing_rotations(framing: str) -> np.ndarray:
+    """(n, 3, 3) orientations the cameras frame the object in (see :func:`camera_poses`)."""
+    yaws = Rotation.from_rotvec(
+        np.outer(np.linspace(0.0, 2.0 * np.pi, _FRAMING_YAWS, endpoint=False), [0.0, 0.0, 1.0])
+    )
+    if framing == "upright":
+        return yaws.as_matrix()
+    if framing != "uniform":
+        raise ValueError(f"framing={framing!r}: expected 'upright' or 'uniform'")
+    cube = Rotation.create_group("O")
+    return np.concatenate([(yaws[::6] * cube[i]).as_matrix() for i in range(len(cube))])
+
+
+def _add_cameras(world, vertices: np.ndarray, aspect: float, framing: str) -> None:
+    """The cameras of :func:`camera_poses`, each aimed at the object."""
+    for name, (pos, quat, fovy) in camera_poses(vertices, aspect, framing).items():
         world.add("camera", name=name, pos=pos, quat=quat, fovy=fovy)
 
 
@@ -236,8 +260,8 @@ def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
         the ``mjcf.RootElement``; compile with :func:`compile_scene`.
     """
     root = _scene_root(config)
-    _add_cameras(root.worldbody, asset.reference_mesh.convex_hull.vertices,
-                 config.width / config.height)  # fmt: skip
+    hull = asset.reference_mesh.convex_hull.vertices
+    _add_cameras(root.worldbody, hull, config.width / config.height, config.framing)
 
     obj = _object_model(asset)
     obj.find("default", "collision").geom.solref = (2.0 * config.timestep, 1.0)

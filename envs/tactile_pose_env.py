@@ -3,55 +3,21 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Callable
 
 import gymnasium
 import mujoco
 import numpy as np
-from gymnasium import spaces, utils
-from scipy.spatial.transform import Rotation
+from gymnasium import utils
 
-from envs.actions import WORKSPACE_HALF, validate_action
-from envs.env_args import check_geometry, check_rendering, check_scalars
+from envs.actions import validate_action
+from envs.env_args import check_geometry, check_rendering, check_scalars, is_real
 from envs.objects import resolve_object
 from envs.probe import Probe, ProbeSettings
 from envs.render import SceneRenderer
 from envs.scene import SceneConfig, build_free_scene, build_scene, compile_scene
-
-_NOISE_BOUND_SIGMAS = 50.0  # the point space reaches 50 sigma beyond the workspace
-
-
-def _is_real(value) -> bool:
-    """A real number (Python or NumPy), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-
-
-def _wxyz(rotation: Rotation) -> np.ndarray:
-    """(4,) quaternion (w, x, y, z) of a scipy rotation (scipy stores x, y, z, w)."""
-    return np.roll(rotation.as_quat(), 1)
-
-
-def _spaces(noise_std: float, prior_translation_range: float) -> tuple[spaces.Box, spaces.Dict]:
-    """The action space (rays) and the observation space (see ``TactilePoseEnv``)."""
-    point_bound = WORKSPACE_HALF + _NOISE_BOUND_SIGMAS * noise_std
-    pose_bound = 1.0 + float(prior_translation_range)
-    action_space = spaces.Box(
-        low=np.array([-WORKSPACE_HALF] * 3 + [-1.0] * 3, dtype=np.float32),
-        high=np.array([WORKSPACE_HALF] * 3 + [1.0] * 3, dtype=np.float32),
-        dtype=np.float32,
-    )
-    observation_space = spaces.Dict(
-        {
-            "contact": spaces.Discrete(2),
-            "point": spaces.Box(-point_bound, point_bound, (3,), np.float64),
-            "normal": spaces.Box(-1.0, 1.0, (3,), np.float64),
-            "force": spaces.Box(0.0, 1e6, (1,), np.float64),
-            "prior_pose": spaces.Box(-pose_bound, pose_bound, (7,), np.float64),
-        }
-    )
-    return action_space, observation_space
-
+from envs.spaces import env_spaces
+from envs.tasks import DEFAULT_TASK, draw_poses, resolve_task, task_info
 
 class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     r"""Active tactile pose estimation: a probe finger touches an object fixed at an unknown pose.
@@ -118,7 +84,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     | `prior_pose` | (7,)  | -p  | p   | prior [x, y, z, qw, qx, qy, qz], fixed per episode | m, - |
 
     Points are in the world frame. b = 0.5 + 50 `noise_std` (exceeded with probability < 1e-500),
-    p = 1 + `prior_translation_range`.
+    p = 1 + `prior_translation_range` (positions stay inside the 0.5 m workspace).
 
     ## Info
     `object_pose` (7,) true pose [x, y, z, qw, qx, qy, qz]; `true_point` (3,) noise-free contact
@@ -133,10 +99,16 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     through the search region costs more than most contacts; see Description).
 
     ## Starting State
-    `reset(seed=...)` draws, from `self.np_random` only: the true pose, upright at the world origin
-    with a uniform yaw in [-pi, pi); then the prior = truth composed with an offset: translation
-    uniform in +-`prior_translation_range` per world axis, rotation `R_offset @ R_true` with
-    `R_offset` from xyz Euler angles uniform in +-`prior_rotation_range_deg`.
+    `reset(seed=...)` draws, from `self.np_random` only (`envs.tasks.draw_poses`), the true pose
+    from the task (`task`, below): its position uniform in +-`truth_position_range` per world
+    axis, its orientation uniform on SO(3) (`truth_orientation="uniform"`) or upright with a
+    uniform yaw (`"upright"`, the `paper` task, whose truth is always at the origin); then the
+    prior = truth composed with an offset: translation uniform in +-`prior_translation_range` per
+    world axis, rotation `R_offset @ R_true` with `R_offset` from xyz Euler angles uniform in
+    +-`prior_rotation_range_deg`. The reset `info` also holds `task`: what an agent may know of
+    the task (`envs.tasks.task_info`: its name, `noise_std`, `tip_radius`, the prior's ranges,
+    the truth's region and orientation rule), to build and check agents with.
+    The cameras move with the true position (they keep the same view of the object).
 
     ## Episode End
     `terminated` is always False; the TimeLimit wrapper truncates after 30 touches (registration).
@@ -145,9 +117,12 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     | Argument | Default | Bounds | Meaning |
     |----------|---------|--------|---------|
     | `object` | `"bunny"` | | bundled name, or path to a mesh file / asset dir (`envs.objects`) |
+    | `task` | `"standard"` | | `paper`, `standard`, `wide`, `global` (`envs.tasks`) |
     | `noise_std` | 0.005 | [0, 0.1] | std. dev. of the noise on `point`, per axis (m) |
-    | `prior_translation_range` | 0.05 | >= 0, see below | prior offset, +- per axis (m) |
-    | `prior_rotation_range_deg` | 30.0 | [0, 180] | prior offset, +- per Euler axis (deg) |
+    | `prior_translation_range` | task's | >= 0, see below | prior offset, +- per axis (m) |
+    | `prior_rotation_range_deg` | task's | [0, 180] | prior offset, +- per Euler axis (deg) |
+    | `truth_position_range` | task's | >= 0, see below | true position, +- per axis (m) |
+    | `truth_orientation` | task's | | `"uniform"` (SO(3)) or `"upright"` (yaw only) |
     | `render_mode` | None | | None or `"rgb_array"` |
     | `width`, `height` | 640, 480 | 1..8192 | frame size (pixels) |
     | `camera` | `"overview"` | | default camera: `overview`, `front`, `side`, `top` |
@@ -160,8 +135,11 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
 
     All finite; a value out of bounds raises `ValueError` naming the keyword, before MuJoCo sees it
     (`envs.env_args`). The search region must fit in the workspace cube:
-    `prior_translation_range` (1 + sqrt(3)) + r_obj + `tip_radius` + `standoff` <= 0.5 m
-    (`prior_translation_range` <= 0.128 m for the bunny with the defaults).
+    `truth_position_range` + `prior_translation_range` (1 + sqrt(3)) + r_obj + `tip_radius` +
+    `standoff` <= 0.5 m (for the bunny: the `wide` and `global` tasks leave 0.077 m for the truth's
+    region). The task's keywords given as None (the default) take the task's values
+    (`envs.tasks.TASKS`: `standard` = +-100 mm truth region, uniform orientation, +-50 mm / +-30
+    deg prior).
 
     Physics: timestep 5 ms, implicitfast integrator, no gravity; see `envs.probe` for the guarded
     move, how the contact point is corrected onto the surface and how steps are batched (using the
@@ -182,6 +160,9 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
 
     ## Version History
     * v0: initial version. Revisions within v0 (same id, no change to ordinary touches):
+      the true pose is drawn by a named `task` (default `standard`: anywhere in a +-100 mm cube,
+      any orientation; the truth upright at the origin is the `paper` task, the only protocol
+      before), and the reset info holds `task`.
       an origin inside the object or within `tip_radius` of it is a blocked-start touch, no longer
       a `ValueError` (inside) or a `RuntimeError` (near the surface, the retract never settled).
       `info["true_point"]` is left out without a contact (it was NaN, which Gymnasium's checker
@@ -201,8 +182,8 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self,
         object: str = "bunny",
         noise_std: float = 0.005,
-        prior_translation_range: float = 0.05,
-        prior_rotation_range_deg: float = 30.0,
+        prior_translation_range: float | None = None,
+        prior_rotation_range_deg: float | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -213,26 +194,38 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         travel_limit: float = 1.0,
         tip_radius: float = 0.004,
         standoff: float = 0.02,
+        task: str = DEFAULT_TASK,
+        truth_position_range: float | None = None,
+        truth_orientation: str | None = None,
     ):
-        utils.EzPickle.__init__(
-            self, object, noise_std, prior_translation_range, prior_rotation_range_deg,
-            render_mode, width, height, camera, probe_speed, approach_speed, force_threshold,
-            travel_limit, tip_radius, standoff,
-        )  # fmt: skip
+        utils.EzPickle.__init__(self, **{k: v for k, v in locals().items() if k != "self"})
+        self.task = resolve_task(
+            task,
+            prior_translation_range=prior_translation_range,
+            prior_rotation_range_deg=prior_rotation_range_deg,
+            truth_position_range=truth_position_range,
+            truth_orientation=truth_orientation,
+        )
         check_scalars(
-            noise_std=noise_std, prior_translation_range=prior_translation_range,
-            prior_rotation_range_deg=prior_rotation_range_deg, tip_radius=tip_radius,
-            travel_limit=travel_limit, probe_speed=probe_speed, approach_speed=approach_speed,
-            force_threshold=force_threshold, standoff=standoff,
-        )  # fmt: skip
+            noise_std=noise_std,
+            prior_translation_range=self.task.prior_translation_range,
+            prior_rotation_range_deg=self.task.prior_rotation_range_deg,
+            tip_radius=tip_radius,
+            travel_limit=travel_limit,
+            probe_speed=probe_speed,
+            approach_speed=approach_speed,
+            force_threshold=force_threshold,
+            standoff=standoff,
+        )
         check_rendering(render_mode, width, height, camera)
         settings = ProbeSettings(probe_speed, approach_speed, force_threshold, standoff)
 
         self.asset = resolve_object(object)
         self.object_mesh = self.asset.reference_mesh
         self.noise_std = float(noise_std)
-        self.prior_translation_range = float(prior_translation_range)
-        self.prior_rotation_range = math.radians(prior_rotation_range_deg)
+        self.prior_translation_range = float(self.task.prior_translation_range)
+        self.prior_rotation_range = math.radians(self.task.prior_rotation_range_deg)
+        self.task_info = task_info(self.task, self.noise_std, float(tip_radius))
         self.render_mode = render_mode
         config = SceneConfig(
             tip_radius=float(tip_radius),
@@ -240,6 +233,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             max_speed=max(settings.probe_speed, settings.approach_speed),
             width=int(width),
             height=int(height),
+            framing=self.task.truth_orientation,
         )
         self.model = compile_scene(build_scene(self.asset, config))
         self.data = mujoco.MjData(self.model)
@@ -249,33 +243,27 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         # Bounding radius r_obj of the object about its frame origin, its volume centroid (m).
         self._object_radius = float(np.linalg.norm(self.object_mesh.vertices, axis=1).max())
         check_geometry(
-            max(self._object_radius, self.probe.hull_radius), float(tip_radius), float(standoff),
+            max(self._object_radius, self.probe.hull_radius),
+            float(tip_radius),
+            float(standoff),
             self.prior_translation_range,
-        )  # fmt: skip
+            float(self.task.truth_position_range),
+        )
         self._renderer = SceneRenderer(self.model, int(width), int(height), camera)
+        self._camera_pos = self.model.cam_pos.copy()  # (ncam, 3) framed on the world origin
         self._frame_callback: Callable[[np.ndarray], None] | None = None
         self._frame_dt = 1.0 / 30.0
 
-        self.action_space, self.observation_space = _spaces(self.noise_std, prior_translation_range)
+        self.action_space, self.observation_space = env_spaces(self.noise_std, 1.0 + self.prior_translation_range)
         self._pose = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         self._prior = self._pose.copy()
-        self._rot = np.eye(3)
         self._touches = 0
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        rng = self.np_random
-        yaw = rng.uniform(-math.pi, math.pi)
-        true_rot = Rotation.from_rotvec([0.0, 0.0, yaw])
-        d_pos = rng.uniform(-self.prior_translation_range, self.prior_translation_range, 3)
-        d_euler = rng.uniform(-self.prior_rotation_range, self.prior_rotation_range, 3)
-        prior_rot = Rotation.from_euler("xyz", d_euler) * true_rot  # R_prior = R_offset R_true
-        pos = np.zeros(3)
-        self._pose = np.concatenate([pos, _wxyz(true_rot)])
-        self._prior = np.concatenate([pos + d_pos, _wxyz(prior_rot)])
-        self._rot = true_rot.as_matrix()
-        self.probe.physics.set_object_pose(self._pose[:3], self._pose[3:])
+        self._pose, self._prior = draw_poses(self.task, self.np_random)
+        self._place_object()
         # The ball the robot knows holds the object (reference surface and collision hulls):
         # |p_true - p_prior| <= sqrt(3) range.
         r_obj = max(self._object_radius, self.probe.hull_radius)
@@ -286,7 +274,16 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         mujoco.mj_forward(self.model, self.data)
         self._touches = 0
         zeros = np.zeros(3)
-        return self._obs(False, zeros, zeros, 0.0), self._info(None, 0.0, 0.0)
+        info = self._info(None, 0.0, 0.0)
+        info["task"] = dict(self.task_info)
+        return self._obs(False, zeros, zeros, 0.0), info
+
+    def _place_object(self) -> None:
+        """Fix the object at the true pose; the cameras keep their view of it (they move with
+        its position)."""
+        self.probe.physics.set_object_pose(self._pose[:3], self._pose[3:])
+        self.model.cam_pos[:] = self._camera_pos + self._pose[:3]
+        self._renderer.focus = self._pose[:3].copy()
 
     def step(self, action):
         origin, direction = validate_action(action)
@@ -330,7 +327,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         """Constructor arguments plus the episode, so that ``copy.deepcopy`` and pickle continue
         it bit for bit; the GL context and the frame callback are not copied."""
         episode = {
-            "pose": self._pose, "prior": self._prior, "rot": self._rot, "touches": self._touches,
+            "pose": self._pose, "prior": self._prior, "touches": self._touches,
             "np_random": self._np_random, "np_random_seed": self._np_random_seed,
             "action_space": self.action_space, "observation_space": self.observation_space,
             "search_region": self.probe.search_region, "data": self.data,
@@ -342,11 +339,11 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     def __setstate__(self, state: dict) -> None:
         utils.EzPickle.__setstate__(self, state["ezpickle"])  # a fresh env from the arguments
         ep = state["episode"]
-        self._pose, self._prior, self._rot = ep["pose"].copy(), ep["prior"].copy(), ep["rot"].copy()
+        self._pose, self._prior = ep["pose"].copy(), ep["prior"].copy()
         self._touches, self._frame_dt, self.spec = ep["touches"], ep["frame_dt"], ep["spec"]
         self._np_random, self._np_random_seed = ep["np_random"], ep["np_random_seed"]
         self.action_space, self.observation_space = ep["action_space"], ep["observation_space"]
-        self.probe.physics.set_object_pose(self._pose[:3], self._pose[3:])
+        self._place_object()
         if math.isfinite(ep["search_region"][1]):  # else never reset: all of space, as built
             self.probe.set_search_region(*ep["search_region"])
         self._renderer.search_region = ep["drawn_region"]
@@ -383,7 +380,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
                 raise ValueError(
                     f"frame callback needs render_mode='rgb_array', env has {self.render_mode!r}"
                 )
-            if not (_is_real(fps) and math.isfinite(fps) and fps > 0):
+            if not (is_real(fps) and math.isfinite(fps) and fps > 0):
                 raise ValueError(f"fps={fps!r}: expected a finite frame rate > 0 (1/s)")
             self._frame_dt = 1.0 / float(fps)
         self._frame_callback = callback

@@ -26,6 +26,14 @@ def env():
     e.close()
 
 
+@pytest.fixture(scope="module")
+def paper_env():
+    """The seed's protocol: the truth upright at the origin (tests that place rays about it)."""
+    e = gymnasium.make("TactilePose-v0", task="paper")
+    yield e
+    e.close()
+
+
 def pose_matrix(pose):
     T = np.eye(4)
     T[:3, :3] = Rotation.from_quat(np.roll(pose[3:], -1)).as_matrix()
@@ -58,7 +66,17 @@ def test_registration_and_contract(env):
     np.testing.assert_array_equal(u.action_space.low, [-0.5] * 3 + [-1] * 3)
     np.testing.assert_array_equal(u.action_space.high, [0.5] * 3 + [1] * 3)
     obs, info = env.reset(seed=0)
-    assert set(obs) == OBS_KEYS and set(info) == INFO_KEYS - {"true_point"}  # no contact yet
+    assert set(obs) == OBS_KEYS  # no contact yet: no true_point; the reset adds the task
+    assert set(info) == INFO_KEYS - {"true_point"} | {"task"}
+    assert info["task"] == {
+        "name": "standard",
+        "noise_std": 0.005,
+        "tip_radius": 0.004,
+        "prior_translation_range": 0.05,
+        "prior_rotation_range_deg": 30.0,
+        "truth_position_range": 0.1,
+        "truth_orientation": "uniform",
+    }
     assert obs in env.observation_space
 
 
@@ -110,21 +128,6 @@ def test_seeded_determinism(env):
     assert not np.array_equal(first[0][0]["prior_pose"], other[0][0]["prior_pose"])
 
 
-def test_reset_draws_upright_truth_and_bounded_prior(env):
-    for seed in range(20):
-        obs, info = env.reset(seed=seed)
-        truth, prior = info["object_pose"], obs["prior_pose"]
-        np.testing.assert_array_equal(truth[:3], 0.0)  # at the origin ...
-        assert truth[4] == 0.0 and truth[5] == 0.0  # ... upright: a pure yaw
-        assert np.linalg.norm(truth[3:]) == pytest.approx(1.0)
-        assert np.all(np.abs(prior[:3] - truth[:3]) <= 0.05)
-        R_off = (
-            Rotation.from_quat(np.roll(prior[3:], -1))
-            * Rotation.from_quat(np.roll(truth[3:], -1)).inv()
-        )
-        assert np.all(np.abs(R_off.as_euler("xyz", degrees=True)) <= 30.0 + 1e-9)
-
-
 def test_contacts_lie_on_the_true_surface(env):
     u = env.unwrapped
     obs, info = env.reset(seed=5)
@@ -159,7 +162,8 @@ def test_contacts_lie_on_the_true_surface(env):
 
 
 @pytest.mark.slow
-def test_misses_are_normal_steps(env):
+def test_misses_are_normal_steps(paper_env):
+    env = paper_env
     _, info = env.reset(seed=3)
     R = pose_matrix(info["object_pose"])[:3, :3]
     rng = np.random.default_rng(4)
@@ -187,10 +191,11 @@ def test_misses_are_normal_steps(env):
     assert info["travel"] > 0.0 and info["sim_time"] > 0.0  # the last ones crossed the region
 
 
-def test_touch_cost_depends_on_the_prior_not_on_the_truth(env):
+def test_touch_cost_depends_on_the_prior_not_on_the_truth(paper_env):
     """Two episodes, priors p1 != p2 (truth at the origin in both): a miss ray placed the same
     relative to the prior costs the same sim_time and travel, though it lies differently relative
     to the truth; and it costs the slow crossing of the search region, not zero."""
+    env = paper_env
     u = env.unwrapped
     results = []
     for seed in (6, 7):
@@ -259,7 +264,11 @@ def test_kwargs_are_validated():
         {"object": "no_such_object"},
         {"tip_radius": 0.2},  # used to fail inside MuJoCo (the shaft)
         {"tip_radius": 0.03, "object": "bracket"},  # over half the bracket's radius
-        {"prior_translation_range": 0.13},  # the search region would leave the workspace
+        {"prior_translation_range": 0.13, "task": "paper"},  # the search region would leave
+        {"prior_translation_range": 0.1},  # the workspace (with the truth's region of 0.1 m)
+        {"truth_position_range": 0.22},
+        {"task": "nope"},
+        {"truth_orientation": "sideways"},
         {"prior_rotation_range_deg": 181.0},
         {"noise_std": 1e6},
         {"travel_limit": 1.8},  # beyond the workspace diagonal
@@ -271,7 +280,11 @@ def test_kwargs_are_validated():
             TactilePoseEnv(**kwargs)
     with pytest.raises(ValueError, match="standoff=0.4.*does not fit in the workspace"):
         TactilePoseEnv(standoff=0.4)
-    for kwargs in ({"prior_translation_range": 0.128}, {"tip_radius": 0.02, "object": "bracket"}):
+    for kwargs in (
+        {"prior_translation_range": 0.128, "task": "paper"},
+        {"truth_position_range": 0.21},
+        {"tip_radius": 0.02, "object": "bracket"},
+    ):
         TactilePoseEnv(**kwargs).close()  # the largest values allowed
 
 
