@@ -22,7 +22,7 @@ objects: $(STAMP)
 
 paper: $(STAMP)
 	$(BIN)/python scripts/rollouts.py --criteria kl,renyi,fisher,bhattacharyya,wasserstein,eig,random \
-		--preset paper --runs 30 --touches 20 --videos 0 --seed 0 --out docs/paper30 --overwrite
+		--preset paper --task paper --runs 30 --touches 20 --videos 0 --seed 0 --out docs/paper30 --overwrite
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -3,7 +3,9 @@ agents (``mi``, ``mi_random``), presets, ICP baseline: what a robot would run. I
 neither ``envs`` nor ``mujoco``; the experiment harness (episodes in the env, batches, reports) is
 the subpackage :mod:`agents.harness`, which is not imported here.
 
->>> agent = make_agent("kl", env.unwrapped.object_mesh, np.random.default_rng(0))  # doctest: +SKIP
+>>> obs, info = env.reset(seed=0)  # doctest: +SKIP
+>>> agent = make_agent("mi", env.unwrapped.object_mesh, rng, task=info["task"])  # doctest: +SKIP
+>>> agent.reset(obs, info)  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -13,7 +15,10 @@ import trimesh
 
 from agents.agent import InfoGainAgent, RandomAgent, TouchAgent
 from agents.belief_agent import BeliefAgent
+from agents.config import belief_agent_kwargs, get_preset
 from agents.icp import IcpEstimator
+from agents.prior_agent import PriorAgent
+from agents.task import Task
 
 GAIN_CRITERIA = ("kl", "renyi", "fisher", "bhattacharyya", "wasserstein", "eig")
 """Information-gain criteria of :class:`InfoGainAgent` (keys of ``tiqf.divergences.DIVERGENCES``).
@@ -23,32 +28,59 @@ BELIEF_AGENTS = ("mi", "mi_random")
 """Agents with a pose-hypothesis belief (:class:`BeliefAgent`): expected-information touches, and
 random touches scored by the same belief and estimator (the control)."""
 
-AGENT_NAMES = (*GAIN_CRITERIA, "random", *BELIEF_AGENTS)
-"""Every name :func:`make_agent` accepts; ``random`` is :class:`RandomAgent`."""
+AGENT_NAMES = ("prior", *GAIN_CRITERIA, "random", *BELIEF_AGENTS)
+"""Every name :func:`make_agent` accepts; ``random`` is :class:`RandomAgent`, ``prior`` the
+baseline that touches nothing (:class:`PriorAgent`)."""
+
+
+def agent_settings(name: str, task: Task | dict | None = None, preset: str = "default") -> dict:
+    """The settings of agent ``name`` that follow from ``task`` (default: the default task):
+    for the paper agents the ``preset``'s (:mod:`agents.config`), for the belief agents the
+    sensor and the prior's support; none for ``prior``."""
+    task = Task() if task is None else Task.from_info(task)
+    if name not in AGENT_NAMES:
+        raise ValueError(f"agent name must be one of {AGENT_NAMES}, got {name!r}")
+    if name == "prior":
+        return {}
+    if name in BELIEF_AGENTS:
+        return belief_agent_kwargs(task)
+    return get_preset(preset).touch_agent_kwargs(task)
 
 
 def make_agent(
-    name: str, object_mesh: trimesh.Trimesh, rng: np.random.Generator | None = None, **kwargs
-) -> TouchAgent:
-    """Build the agent called ``name`` (one of :data:`AGENT_NAMES`).
+    name: str,
+    object_mesh: trimesh.Trimesh,
+    rng: np.random.Generator | None = None,
+    task: Task | dict | None = None,
+    preset: str = "default",
+    **fields,
+):
+    """Build the agent called ``name`` (one of :data:`AGENT_NAMES`) for ``task``.
 
     Args:
-        name: an information-gain criterion, ``"random"``, ``"mi"`` or ``"mi_random"``.
+        name: ``"prior"``, an information-gain criterion, ``"random"``, ``"mi"`` or
+            ``"mi_random"``.
         object_mesh: reference surface in the object frame (m).
         rng: the agent's generator.
-        **kwargs: passed to the agent (:class:`agents.agent.TouchAgent` for the paper agents,
-            :class:`agents.belief_agent.BeliefAgent` for the belief agents; the harness builds
-            them from the env's settings,
-            :meth:`agents.harness.rollout.RolloutSettings.agent_kwargs`).
+        task: the env's ``info["task"]`` (or an :class:`agents.task.Task`): every setting that
+            depends on the experiment (noise, tip radius, the prior's support) comes from it,
+            and ``agent.reset(obs, info)`` checks that the episode is of this task. None: the
+            default task (``standard``).
+        preset: the paper agents' preset (a key of :data:`agents.config.PRESETS`).
+        **fields: the agent's own arguments and settings, over the task's (e.g.
+            ``n_candidates=200``; :class:`agents.config.TouchAgentConfig` fields for the paper
+            agents, :class:`agents.config.BeliefAgentConfig` fields for the belief agents).
     """
+    task = Task() if task is None else Task.from_info(task)
+    kwargs = agent_settings(name, task, preset) | fields
+    if name == "prior":
+        return PriorAgent(object_mesh, rng, task=task, **kwargs)
     if name == "random":
-        return RandomAgent(object_mesh, rng=rng, **kwargs)
+        return RandomAgent(object_mesh, rng=rng, task=task, **kwargs)
     if name in BELIEF_AGENTS:
         choice = "mi" if name == "mi" else "random"
-        return BeliefAgent(object_mesh, choice=choice, rng=rng, **kwargs)
-    if name in GAIN_CRITERIA:
-        return InfoGainAgent(object_mesh, criterion=name, rng=rng, **kwargs)
-    raise ValueError(f"agent name must be one of {AGENT_NAMES}, got {name!r}")
+        return BeliefAgent(object_mesh, choice=choice, rng=rng, task=task, **kwargs)
+    return InfoGainAgent(object_mesh, criterion=name, rng=rng, task=task, **kwargs)
 
 
 __all__ = [
@@ -60,5 +92,8 @@ __all__ = [
     "InfoGainAgent",
     "RandomAgent",
     "TouchAgent",
+    "PriorAgent",
+    "Task",
+    "agent_settings",
     "make_agent",
 ]

@@ -63,6 +63,7 @@ from agents.planner import (
     sample_poses,
 )
 from agents.samples import even_samples
+from agents.task import Task, check_reset_info
 from tiqf import TIQF
 from tiqf.divergences import DIVERGENCES
 from tiqf.measurement import tangent_basis
@@ -122,6 +123,7 @@ class TouchAgent(Configured):
         rng: np.random.Generator | None = None,
         *,
         config: TouchAgentConfig | None = None,
+        task: Task | dict | None = None,
         **settings,
     ) -> None:
         if not isinstance(object_mesh, trimesh.Trimesh):
@@ -131,6 +133,7 @@ class TouchAgent(Configured):
             if not isinstance(value, int | np.integer) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
         self.config = TouchAgentConfig.from_kwargs(config, **settings)
+        self.task = None if task is None else Task.from_info(task)
         self.rng = np.random.default_rng() if rng is None else _check_rng(rng)
         self.mesh = object_mesh.copy()
         self.n_candidates = int(n_candidates)
@@ -156,13 +159,18 @@ class TouchAgent(Configured):
         self.last_update_ms = float("nan")
 
     # ------------------------------------------------------------------ episode protocol
-    def reset(self, obs: dict, rng: np.random.Generator | None = None) -> None:
+    def reset(
+        self, obs: dict, info: dict | None = None, rng: np.random.Generator | None = None
+    ) -> None:
         """Start an episode from ``obs["prior_pose"]`` (7,) [x, y, z, qw, qx, qy, qz].
 
         Args:
             obs: the env's reset observation.
+            info: the env's reset info; its ``"task"`` must be the agent's :attr:`task`
+                (ValueError naming the setting that differs).
             rng: if given, the generator for this episode onward (replaces the agent's).
         """
+        check_reset_info(self.task, info)
         if rng is not None:
             self.rng = _check_rng(rng)
         if "prior_pose" not in obs:

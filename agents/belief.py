@@ -32,7 +32,7 @@ import dataclasses
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from agents.config import check_reals
+from agents.checks import check_reals
 from agents.planner import RayCaster
 
 _MIN_COS = 0.2  # cos(incidence) floor of the tip model: r / cos θ stays <= 5 r at grazing rays

@@ -36,6 +36,7 @@ from agents.config import BeliefAgentConfig, Configured
 from agents.information import touch_information
 from agents.planner import RayCaster, hypothetical_contacts
 from agents.samples import even_samples
+from agents.task import Task, check_reset_info
 from tiqf import TIQF
 from tiqf.quaternion import pose_to_matrix
 
@@ -69,6 +70,7 @@ class BeliefAgent(Configured):
         n_candidates: int = 500,
         *,
         config: BeliefAgentConfig | None = None,
+        task: Task | dict | None = None,
         **settings,
     ) -> None:
         if not isinstance(object_mesh, trimesh.Trimesh):
@@ -80,6 +82,7 @@ class BeliefAgent(Configured):
         if rng is not None and not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a np.random.Generator or None, got {type(rng)!r}")
         self.config = cfg = BeliefAgentConfig.from_kwargs(config, **settings)
+        self.task = None if task is None else Task.from_info(task)
         self.criterion = "mi" if choice == "mi" else "mi_random"
         self.choice = choice
         self.rng = np.random.default_rng() if rng is None else rng
@@ -105,8 +108,12 @@ class BeliefAgent(Configured):
         self.last_update_ms = float("nan")
 
     # ------------------------------------------------------------------ episode protocol
-    def reset(self, obs: dict, rng: np.random.Generator | None = None) -> None:
-        """Start an episode from ``obs["prior_pose"]`` (7,); ``rng`` replaces the agent's."""
+    def reset(
+        self, obs: dict, info: dict | None = None, rng: np.random.Generator | None = None
+    ) -> None:
+        """Start an episode from ``obs["prior_pose"]`` (7,); ``info["task"]`` must be the agent's
+        :attr:`task` (ValueError naming the setting that differs); ``rng`` replaces the agent's."""
+        check_reset_info(self.task, info)
         if rng is not None:
             if not isinstance(rng, np.random.Generator):
                 raise ValueError(f"rng must be a np.random.Generator, got {type(rng)!r}")

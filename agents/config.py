@@ -11,9 +11,10 @@ Two presets for the paper's agents (the five criteria, ``eig`` and ``random``,
   (grazing hits and hits within ``hit_offset`` of an edge count as misses, a random hit after a
   miss) and the registration-consistency evidence of :mod:`agents.consistency`.
 
-Thresholds that depend on the experiment are derived from the env's settings, never fixed for
-the paper's: the free-space tolerance is 3 σ (``noise_std``) and the prior's rotation support is
-twice the env's per-axis range (the farthest rotation of an xyz Euler box of half width a is
+Thresholds that depend on the experiment are derived from the task the agent is told
+(:class:`agents.task.Task`, the env's ``info["task"]``), never fixed for the paper's: the
+free-space tolerance is 3 σ (``noise_std``) and the prior's rotation support is twice the task's
+per-axis range (the farthest rotation of an xyz Euler box of half width a is
 below 2a: 52° for a = 30°, 78° for 45°). With the paper's settings these are the values the
 agents used before presets existed (15 mm, 60°), so ``"default"`` rows are unchanged.
 
@@ -24,11 +25,15 @@ env settings (noise, tip radius, the prior's support) and have no preset-specifi
 from __future__ import annotations
 
 import inspect
-import math
 import numbers
 from dataclasses import asdict, dataclass, field, fields
+from typing import TYPE_CHECKING
 
+from agents.checks import bad_value, check_integers, check_reals
 from tiqf import TIQF
+
+if TYPE_CHECKING:
+    from agents.task import Task
 
 DEFAULT_TIQF_KWARGS = {"restarts": 18, "restart_deg": 45.0, "prune_after": 15}
 """TIQF settings of the agents beyond TIQF's defaults: restart rings at 15°, 30°, 45°; 15 iterations
@@ -37,31 +42,6 @@ before pruning (see :mod:`agents.consistency`); ``tiqf_kwargs`` overrides them."
 _TIQF_OWN_DEFAULTS = {
     k: inspect.signature(TIQF.__init__).parameters[k].default for k in DEFAULT_TIQF_KWARGS
 }  # TIQF's own restart settings, replacing the agents' (paper preset)
-
-
-def _bad(name: str, value, want: str) -> ValueError:
-    return ValueError(f"{name} must be {want}, got {value!r}")
-
-
-def check_reals(cfg, names: tuple[str, ...], strict: bool, none_ok: bool = False) -> None:
-    """ValueError unless each field ``names`` of ``cfg`` is a finite real > 0 (``strict``) or >= 0
-    (None allowed if ``none_ok``)."""
-    for name in names:
-        value = getattr(cfg, name)
-        if none_ok and value is None:
-            continue
-        ok = isinstance(value, numbers.Real) and math.isfinite(value)
-        if not (ok and (value > 0.0 if strict else value >= 0.0)):
-            want = f"a finite number {'>' if strict else '>='} 0" + (" or None" if none_ok else "")
-            raise _bad(name, value, want)
-
-
-def check_integers(cfg, lows: dict[str, int]) -> None:
-    """ValueError unless each field of ``cfg`` named in ``lows`` is an integer >= its bound."""
-    for name, low in lows.items():
-        value = getattr(cfg, name)
-        if not (isinstance(value, numbers.Integral) and value >= low):
-            raise _bad(name, value, f"an integer >= {low}")
 
 
 class _Settings:
@@ -137,9 +117,9 @@ class TouchAgentConfig(_Settings):
         check_integers(self, {"pose_samples": 1})
         ok = isinstance(self.min_incidence_cos, numbers.Real)
         if not (ok and -1.0 <= self.min_incidence_cos < 1.0):
-            raise _bad("min_incidence_cos", self.min_incidence_cos, "in [-1, 1)")
+            raise bad_value("min_incidence_cos", self.min_incidence_cos, "in [-1, 1)")
         if not isinstance(self.tiqf_kwargs, dict):
-            raise _bad("tiqf_kwargs", self.tiqf_kwargs, "a dict of tiqf.TIQF arguments")
+            raise bad_value("tiqf_kwargs", self.tiqf_kwargs, "a dict of tiqf.TIQF arguments")
 
     def tiqf_settings(self) -> dict:
         """The restart settings given to :class:`tiqf.TIQF`: the agents' over TIQF's own."""
@@ -189,32 +169,11 @@ class BeliefAgentConfig(_Settings):
         check_reals(self, ("noise_std", "tip_radius", "plan_sigma"), strict=True)
         check_reals(self, ("translation_range", "rotation_range_deg", "hit_offset"), strict=False)
         if self.estimator not in ("mean", "best"):
-            raise _bad("estimator", self.estimator, "'mean' or 'best'")
+            raise bad_value("estimator", self.estimator, "'mean' or 'best'")
         if self.aim not in ("belief", "estimate"):
-            raise _bad("aim", self.aim, "'belief' or 'estimate'")
+            raise bad_value("aim", self.aim, "'belief' or 'estimate'")
         if not isinstance(self.belief_kwargs, dict):
-            raise _bad("belief_kwargs", self.belief_kwargs, "a dict of PoseBelief arguments")
-
-
-@dataclass(frozen=True)
-class EnvSettings:
-    """What the agents know of the experiment: the env's settings (SI units, degrees).
-
-    Attributes:
-        noise_std: contact noise std per axis (m), the env's ``noise_std``.
-        tip_radius: the probe tip's radius (m), the env's ``tip_radius``.
-        prior_translation_range: the prior's translation offset, uniform ± per axis (m).
-        prior_rotation_range_deg: the prior's xyz Euler offset, uniform ± per axis (deg).
-    """
-
-    noise_std: float = 0.005
-    tip_radius: float = 0.004
-    prior_translation_range: float = 0.05
-    prior_rotation_range_deg: float = 30.0
-
-    def __post_init__(self) -> None:
-        check_reals(self, ("noise_std", "tip_radius"), strict=True)
-        check_reals(self, ("prior_translation_range", "prior_rotation_range_deg"), strict=False)
+            raise bad_value("belief_kwargs", self.belief_kwargs, "a dict of PoseBelief arguments")
 
 
 @dataclass(frozen=True)
@@ -235,11 +194,11 @@ class Preset:
     random_after_miss: bool
     consistency: bool
 
-    def touch_agent_config(self, env: EnvSettings) -> TouchAgentConfig:
+    def touch_agent_config(self, env: Task) -> TouchAgentConfig:
         """The paper agents' :class:`TouchAgentConfig` for ``env``'s settings."""
         return TouchAgentConfig(**self.touch_agent_kwargs(env))
 
-    def touch_agent_kwargs(self, env: EnvSettings) -> dict:
+    def touch_agent_kwargs(self, env: Task) -> dict:
         """The :class:`TouchAgentConfig` fields this preset sets for ``env``'s settings (keyword
         arguments of :class:`agents.agent.TouchAgent`)."""
         kwargs = {
@@ -267,7 +226,7 @@ PRESETS = {
 """The named presets; ``"default"`` is what the agents do when nothing is said."""
 
 
-def belief_agent_kwargs(env: EnvSettings) -> dict:
+def belief_agent_kwargs(env: Task) -> dict:
     """Keyword arguments of :class:`agents.belief_agent.BeliefAgent` for ``env``'s settings."""
     return {
         "noise_std": env.noise_std,

@@ -47,6 +47,7 @@ from agents.harness.batch import (  # noqa: E402
     prepare_objects,
 )
 from agents.harness.rollout import RolloutSettings  # noqa: E402
+from envs.tasks import DEFAULT_TASK, TASKS  # noqa: E402
 
 
 class _Formatter(argparse.RawTextHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
@@ -112,7 +113,28 @@ def _parser() -> _Parser:
     )
     p.add_argument("--preset", choices=sorted(PRESETS), default="default",
                    help="the paper agents' settings (agents/config.py)")  # fmt: skip
+    p.add_argument(
+        "--task",
+        choices=sorted(TASKS),
+        default=DEFAULT_TASK,
+        help="where the true pose is drawn and the prior's ranges (envs/tasks.py): paper = the "
+        "seed's protocol (upright at the origin), standard = anywhere, any rotation, +-50 mm / "
+        "+-30 deg prior; wide = +-100 mm / +-90 deg; global = +-100 mm / any rotation",
+    )
     p.add_argument("--noise-std", type=float, default=0.005, help="contact noise std per axis (m)")
+    p.add_argument(
+        "--prior-translation-range",
+        type=float,
+        default=None,
+        help="prior position offset, +- per axis (m; None: the task's)",
+    )
+    p.add_argument(
+        "--prior-rotation-range-deg",
+        type=float,
+        default=None,
+        help="prior rotation offset, +- per xyz Euler axis (deg; None: the task's)",
+    )
+    p.add_argument("--tip-radius", type=float, default=0.004, help="probe tip radius (m)")
     return p
 
 
@@ -131,7 +153,11 @@ def _plan(args: argparse.Namespace):
         raise ValueError(f"--object {args.object!r}: expected one or more object names")
     settings = RolloutSettings(
         object=objects[0],
+        task=args.task,
         noise_std=args.noise_std,
+        prior_translation_range=args.prior_translation_range,
+        prior_rotation_range_deg=args.prior_rotation_range_deg,
+        tip_radius=args.tip_radius,
         preset=args.preset,
         touches=args.touches,
         candidates=args.candidates,

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers TactilePose-v0)
-from agents import AGENT_NAMES, GAIN_CRITERIA, InfoGainAgent, RandomAgent, make_agent
+from agents import GAIN_CRITERIA, InfoGainAgent, RandomAgent, make_agent
 from agents.candidates import BoxRaySampler
 from tiqf.divergences import DIVERGENCES
 from tiqf.quaternion import pose_to_matrix
@@ -122,10 +122,12 @@ def test_info_gain_shrinks_the_posterior_more_than_random_touches():
     1.2-1.6, 11-12/12. (With the paper's ±50 mm / ±30° prior the estimate is far off during the
     first touches and the hypothetical contacts are wrong: -0.4 (Fisher) to +0.7 over 10 episodes,
     below random's in 6-7/10.)"""
-    env = gymnasium.make("TactilePose-v0", prior_translation_range=0.01, prior_rotation_range_deg=5)
+    env = gymnasium.make(
+        "TactilePose-v0", task="paper", prior_translation_range=0.01, prior_rotation_range_deg=5
+    )
     mesh = env.unwrapped.object_mesh
     logdet = {}
-    for name in AGENT_NAMES:
+    for name in ("random", *GAIN_CRITERIA):  # the TIQF agents
         logdet[name] = []
         for seed in range(6):
             agent = make_agent(name, mesh, np.random.default_rng(1000 + seed), n_candidates=150)

@@ -7,12 +7,13 @@ import pytest
 from agents.config import (
     PRESETS,
     BeliefAgentConfig,
-    EnvSettings,
     TouchAgentConfig,
     belief_agent_kwargs,
     get_preset,
 )
 from agents.harness.rollout import RolloutSettings
+from agents.task import Task
+from agents.task import Task as EnvSettings
 
 
 def test_default_preset_derives_the_thresholds_from_the_env():
@@ -38,7 +39,7 @@ def test_harness_passes_env_settings_to_every_agent():
     assert s.env_kwargs()["prior_rotation_range_deg"] == 20.0
     assert s.env_kwargs()["tip_radius"] == 0.005
     mi = s.agent_kwargs("mi")
-    assert mi == {"n_candidates": s.candidates} | belief_agent_kwargs(s.env_settings())
+    assert mi == {"n_candidates": s.candidates} | belief_agent_kwargs(Task.from_info(s.task_info()))
     assert mi["rotation_range_deg"] == 20.0 and mi["tip_radius"] == 0.005
     assert s.agent_kwargs("kl")["hit_offset"] == 0.0
 

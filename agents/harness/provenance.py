@@ -104,7 +104,8 @@ def _full_kwargs(agent_cls, config_cls, kwargs: dict) -> dict:
 
 
 def describe_object_and_defaults(settings: RolloutSettings) -> dict:
-    """Object diameter (m) and the full env and agent arguments (defaults + these settings).
+    """Object diameter (m), the task the agents are told (``info["task"]``) and the full env and
+    agent arguments (defaults + these settings).
 
     Builds the env once without rendering (safe before spawning workers).
     """
@@ -123,6 +124,7 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
     belief_args = _full_kwargs(BeliefAgent, BeliefAgentConfig, settings.agent_kwargs("mi"))
     return {
         "object_diameter_m": diameter,
+        "task": settings.task_info(),
         "env_kwargs": env_args,
         "agent_kwargs": agent_args,
         "belief_agent_kwargs": belief_args,

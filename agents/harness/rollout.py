@@ -21,14 +21,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from agents import AGENT_NAMES, BELIEF_AGENTS, IcpEstimator, make_agent
-from agents.config import (
-    EnvSettings,
-    belief_agent_kwargs,
-    check_integers,
-    check_reals,
-    get_preset,
-)
+from agents import AGENT_NAMES, BELIEF_AGENTS, IcpEstimator, Task, agent_settings, make_agent
+from agents.checks import check_integers, check_reals
+from agents.config import get_preset
 from tiqf import metrics
 from tiqf.quaternion import pose_to_matrix
 
@@ -46,6 +41,7 @@ CSV_COLUMNS = (
     "update_ms",
     "icp_pos_err_m",
     "icp_rot_err_deg",
+    "icp_add_m",
     "icp_adi_m",
     "rot_nees",
 )
@@ -63,9 +59,12 @@ class RolloutSettings:
 
     Attributes:
         object: bundled object name or path to a mesh file (the env's ``object``).
+        task: the env's named task (``paper``, ``standard``, ``wide``, ``global``;
+            ``envs.tasks``): where the truth is drawn and the prior's ranges.
         noise_std: contact-point noise, standard deviation per axis (m); env and filter.
-        prior_translation_range, prior_rotation_range_deg, tip_radius: the env's prior offsets
-            (m, deg) and probe tip (m), also given to the agents (:mod:`agents.config`).
+        prior_translation_range, prior_rotation_range_deg: the prior's offsets (m, deg) when
+            they differ from the task's (None: the task's).
+        tip_radius: the probe tip's radius (m).
         preset: the paper agents' preset, a key of :data:`agents.config.PRESETS`.
         touches: touches per episode (the env's episode length).
         candidates: candidate rays per decision.
@@ -74,12 +73,16 @@ class RolloutSettings:
         width, height: video frame size (pixels, multiples of 16).
         fps: video frames per second of simulated time (20: smooth enough for a probe moving
             at 0.2-1 m/s, and a 30-touch video renders in ~25 s on one CPU core).
+
+    The agents are told the task through the env's reset ``info["task"]``
+    (:meth:`task_info` gives the same dict without an env).
     """
 
     object: str = "bunny"
+    task: str = "standard"
     noise_std: float = 0.005
-    prior_translation_range: float = 0.05
-    prior_rotation_range_deg: float = 30.0
+    prior_translation_range: float | None = None
+    prior_rotation_range_deg: float | None = None
     tip_radius: float = 0.004
     preset: str = "default"
     touches: int = 30
@@ -94,9 +97,8 @@ class RolloutSettings:
         positive = ("touches", "candidates", "n_metric_points", "width", "height")
         check_integers(self, dict.fromkeys(positive, 1) | {"n_random_touches": 0})
         check_reals(self, ("noise_std", "fps"), strict=True)  # m, frames per s
-
         get_preset(self.preset)
-        self.env_settings()  # validates the ranges and the tip radius
+        Task.from_info(self.task_info())  # validates the task, its ranges and the tip radius
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -105,6 +107,7 @@ class RolloutSettings:
         """Keyword arguments of ``gymnasium.make("TactilePose-v0", ...)`` for these settings."""
         return {
             "object": self.object,
+            "task": self.task,
             "noise_std": self.noise_std,
             "prior_translation_range": self.prior_translation_range,
             "prior_rotation_range_deg": self.prior_rotation_range_deg,
@@ -115,23 +118,39 @@ class RolloutSettings:
             "max_episode_steps": self.touches,
         }
 
-    def env_settings(self):
-        """The :class:`agents.config.EnvSettings` the agents are told."""
+    def task_info(self) -> dict:
+        """The env's ``info["task"]`` for these settings (``envs.tasks.task_info``); ValueError
+        for an unknown task or a range out of the env's bounds."""
+        from envs.env_args import check_scalars
+        from envs.tasks import resolve_task, task_info
 
-        return EnvSettings(
-            self.noise_std, self.tip_radius, self.prior_translation_range,
-            self.prior_rotation_range_deg,
-        )  # fmt: skip
+        spec = resolve_task(
+            self.task,
+            prior_translation_range=self.prior_translation_range,
+            prior_rotation_range_deg=self.prior_rotation_range_deg,
+        )
+        check_scalars(
+            prior_translation_range=spec.prior_translation_range,
+            prior_rotation_range_deg=spec.prior_rotation_range_deg,
+            tip_radius=self.tip_radius,
+        )
+        return task_info(spec, self.noise_std, self.tip_radius)
+
+    def agent_fields(self, criterion: str) -> dict:
+        """The agent arguments that the batch sets (besides name, mesh, rng, task and preset):
+        the candidate count, and the random touches of the paper agents."""
+        if criterion == "prior":
+            return {}
+        if criterion in BELIEF_AGENTS:
+            return {"n_candidates": self.candidates}
+        return {"n_candidates": self.candidates, "n_random_touches": self.n_random_touches}
 
     def agent_kwargs(self, criterion: str = "random") -> dict:
-        """Keyword arguments of :func:`agents.make_agent` for ``criterion`` (besides name, mesh
-        and rng): the preset's for the paper agents, the env's settings for the belief agents."""
-
-        env = self.env_settings()
-        if criterion in BELIEF_AGENTS:
-            return {"n_candidates": self.candidates} | belief_agent_kwargs(env)
-        preset = get_preset(self.preset).touch_agent_kwargs(env)
-        return {"n_candidates": self.candidates, "n_random_touches": self.n_random_touches} | preset
+        """Every keyword argument the batch's agent ``criterion`` is built with besides name,
+        mesh and rng: the task's settings (:func:`agents.agent_settings`) and
+        :meth:`agent_fields`."""
+        task = self.task_info()
+        return agent_settings(criterion, task, self.preset) | self.agent_fields(criterion)
 
 
 @dataclass(frozen=True)
@@ -224,15 +243,17 @@ class EpisodeRunner:
         self._agents: dict = {}
         self._errors: dict = {}  # (T_gt, T_est, add) bytes -> errors() of the last few calls
 
-    def agent(self, criterion: str, rng: np.random.Generator):
-        """The agent for ``criterion``: built once per runner (embree BVH, KD-tree over the 20 000
-        model points that :mod:`agents.samples` draws once per process: ~15 ms, ~100 ms for the
-        first) and reused; ``reset(obs, rng=...)`` clears its episode state."""
+    def agent(self, criterion: str, rng: np.random.Generator, task: dict):
+        """The agent for ``criterion``, built for ``task`` (the env's ``info["task"]``) once per
+        runner (embree BVH, KD-tree over the 20 000 model points that :mod:`agents.samples`
+        draws once per process: ~15 ms, ~100 ms for the first) and reused;
+        ``reset(obs, info, rng=...)`` clears its episode state and checks the task."""
 
         if criterion not in self._agents:
-            self._agents[criterion] = make_agent(
-                criterion, self.mesh, rng, **self.settings.agent_kwargs(criterion)
-            )
+            fields = self.settings.agent_fields(criterion)
+            preset = self.settings.preset
+            agent = make_agent(criterion, self.mesh, rng, task=task, preset=preset, **fields)
+            self._agents[criterion] = agent
         return self._agents[criterion]
 
     def errors(
@@ -257,10 +278,10 @@ class EpisodeRunner:
         """Play one episode; returns ``settings.touches`` rows keyed by :data:`CSV_COLUMNS`."""
 
         rng = agent_rng(spec.seed)
-        agent = self.agent(spec.criterion, rng)
         obs, info = self.env.reset(seed=int(spec.seed))
+        agent = self.agent(spec.criterion, rng, info["task"])
         T_gt = pose_to_matrix(np.asarray(info["object_pose"], dtype=np.float64))
-        agent.reset(obs, rng=rng)
+        agent.reset(obs, info, rng=rng)
         T_icp = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.icp.reset(T_icp)
         if hooks is not None:
@@ -276,7 +297,7 @@ class EpisodeRunner:
             if contact:
                 T_icp = self.icp.update(np.asarray(obs["point"], dtype=np.float64)[None])
             pos, rot, add, adi = self.errors(T_gt, agent.estimate)
-            icp_pos, icp_rot, _, icp_adi = self.errors(T_gt, T_icp, add=False)
+            icp_pos, icp_rot, icp_add, icp_adi = self.errors(T_gt, T_icp)
             row = {
                 "criterion": spec.criterion,
                 "run": int(spec.run),
@@ -291,6 +312,7 @@ class EpisodeRunner:
                 "update_ms": float(agent.last_update_ms),
                 "icp_pos_err_m": icp_pos,
                 "icp_rot_err_deg": icp_rot,
+                "icp_add_m": icp_add,
                 "icp_adi_m": icp_adi,
                 "rot_nees": rotation_nees(agent, T_gt),
             }

@@ -1,0 +1,110 @@
+"""What an agent is told of its task: the env's ``info["task"]`` as a checked dataclass.
+
+The env's reset info carries ``info["task"]`` (a dict: the task's name, the contact noise, the
+tip radius, the prior's ranges, the truth's region and orientation rule). An agent is built for
+one task (``make_agent(name, mesh, rng, task=info["task"])``) and derives every setting that
+depends on the experiment from it (:mod:`agents.config`); ``agent.reset(obs, info)`` then checks
+that the episode is of that task (:meth:`Task.check`), so an agent never silently assumes the
+default task on an env that runs another.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+
+from agents.checks import check_reals
+
+_TOLERANCE = 1e-12  # relative: settings that went through float() or JSON compare equal
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """The settings of a task an agent may know (SI units, degrees); the defaults are the env's
+    default task, ``standard``.
+
+    Attributes:
+        noise_std: contact noise std per axis (m), the env's ``noise_std``.
+        tip_radius: the probe tip's radius (m), the env's ``tip_radius``.
+        prior_translation_range: the prior's translation offset, uniform ± per axis (m).
+        prior_rotation_range_deg: the prior's xyz Euler offset, uniform ± per axis (deg).
+        truth_position_range: the true position, uniform ± per world axis about the origin (m).
+        truth_orientation: ``"uniform"`` (any rotation) or ``"upright"`` (a yaw about world z).
+        name: the task's name (``paper``, ``standard``, ``wide``, ``global``, or a user's).
+    """
+
+    noise_std: float = 0.005
+    tip_radius: float = 0.004
+    prior_translation_range: float = 0.05
+    prior_rotation_range_deg: float = 30.0
+    truth_position_range: float = 0.1
+    truth_orientation: str = "uniform"
+    name: str = "standard"
+
+    def __post_init__(self) -> None:
+        check_reals(self, ("noise_std", "tip_radius"), strict=True)
+        ranges = ("prior_translation_range", "prior_rotation_range_deg", "truth_position_range")
+        check_reals(self, ranges, strict=False)
+        if self.truth_orientation not in ("uniform", "upright"):
+            raise ValueError(
+                f"truth_orientation must be 'uniform' or 'upright', got {self.truth_orientation!r}"
+            )
+        if not isinstance(self.name, str):
+            raise ValueError(f"name must be a str, got {self.name!r}")
+
+    @classmethod
+    def from_info(cls, task) -> Task:
+        """``task`` as a :class:`Task`: a Task, or a dict like the env's ``info["task"]`` (every
+        field; ValueError naming a missing or unknown key)."""
+        if isinstance(task, Task):
+            return task
+        if not isinstance(task, dict):
+            raise ValueError(f"task must be a Task or the env's info['task'] dict, got {task!r}")
+        names = [f.name for f in dataclasses.fields(cls)]
+        missing, unknown = sorted(set(names) - set(task)), sorted(set(task) - set(names))
+        if missing or unknown:
+            raise ValueError(
+                f"task dict: missing keys {missing}, unknown keys {unknown}; expected {names}"
+            )
+        return cls(**task)
+
+    def to_dict(self) -> dict:
+        """The fields as a dict (the env's ``info["task"]`` for the same task)."""
+        return dataclasses.asdict(self)
+
+    def check(self, info: dict | None) -> None:
+        """ValueError naming the first setting in which the episode's ``info["task"]`` differs
+        from this task; nothing when ``info`` is None or has no ``"task"`` (nothing to check)."""
+        if info is None or "task" not in info:
+            return
+        other = Task.from_info(info["task"])
+        for f in dataclasses.fields(self):
+            mine, theirs = getattr(self, f.name), getattr(other, f.name)
+            if not _same(mine, theirs):
+                raise ValueError(
+                    f"the agent was built for task {self.name!r} with {f.name}={mine!r}, but the "
+                    f"episode's task {other.name!r} has {f.name}={theirs!r}: build the agent with "
+                    "make_agent(..., task=info['task'])"
+                )
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, numbers.Real) and isinstance(b, numbers.Real):
+        return math.isclose(a, b, rel_tol=_TOLERANCE, abs_tol=0.0)
+    return a == b
+
+
+def check_reset_info(task: Task | None, info) -> None:
+    """What every agent's ``reset(obs, info)`` checks of ``info``: a dict (or None) whose
+    ``"task"``, if any, is the agent's ``task`` (:meth:`Task.check`; an agent built without a
+    task checks nothing). A generator in its place is the old ``reset(obs, rng)`` call."""
+    if info is None:
+        return
+    if not isinstance(info, dict):
+        raise ValueError(
+            f"info must be the env's reset info dict (or None), got {type(info).__name__}; "
+            "pass a generator as reset(obs, info, rng=...)"
+        )
+    if task is not None:
+        task.check(info)
