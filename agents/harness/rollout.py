@@ -46,6 +46,7 @@ CSV_COLUMNS = (
     "update_ms",
     "icp_pos_err_m",
     "icp_rot_err_deg",
+    "icp_add_m",
     "icp_adi_m",
     "rot_nees",
 )
