@@ -15,15 +15,18 @@ from agents.harness.rollout import CSV_COLUMNS
 DIAMETER = 0.2  # m
 
 
-def synthetic_csv(path, criteria=CRITERIA, runs=6, touches=30, final_adi=None, spread=None, seed=0):
+def synthetic_csv(
+    path, criteria=CRITERIA, runs=6, touches=30, final_adi=None, spread=None, seed=0, add=None
+):
     """Errors that decay exponentially from a prior error to ``final_adi[c]`` with log-normal noise.
 
-    ``spread[c]`` scales the run-to-run noise of criterion c. Returns the (criteria, runs, touches)
-    ADI array that was written.
+    ``spread[c]`` scales the run-to-run noise of criterion c, ``add[c]`` the ADD over the ADI
+    (default 1.3: ADD >= ADI). Returns the (criteria, runs, touches) ADI array that was written.
     """
     rng = np.random.default_rng(seed)
     final_adi = final_adi or {c: 0.004 for c in criteria}
     spread = spread or {c: 0.3 for c in criteria}
+    add = {c: 1.3 for c in criteria} | (add or {})
     t = np.arange(1, touches + 1)
     adi_all = np.zeros((len(criteria), runs, touches))
     with open(path, "w", newline="") as f:
@@ -45,13 +48,14 @@ def synthetic_csv(path, criteria=CRITERIA, runs=6, touches=30, final_adi=None, s
                             "touch": int(t[k]),
                             "pos_err_m": 0.8 * adi[k],
                             "rot_err_deg": 300 * adi[k],
-                            "add_m": 1.3 * adi[k],
+                            "add_m": add[c] * adi[k],
                             "adi_m": adi[k],
                             "contact": 1,
                             "decide_ms": 0.0 if k < 3 else 2.0 + rng.random(),
                             "update_ms": float("nan") if k < 3 else 1.0 + rng.random(),
                             "icp_pos_err_m": 1.5 * adi[k],
                             "icp_rot_err_deg": 400 * adi[k],
+                            "icp_add_m": 2.0 * adi[k],
                             "icp_adi_m": 1.5 * adi[k],
                             "rot_nees": 3.0,
                         }
@@ -100,11 +104,15 @@ def test_claim_verdicts_follow_the_numbers(tmp_path):
     assert all("**holds**" in ln for ln in lines.values()), lines
 
 
-def test_missing_criteria_are_not_checked(tmp_path):
+def test_claims_only_with_a_paper_agent(tmp_path):
     synthetic_csv(tmp_path / "results.csv", ("eig", "random"), runs=2, touches=6)
     text = summary_markdown(load_results(tmp_path / "results.csv"), DIAMETER)
-    assert text.count("not checked") == 4  # claims 1, 3, 4, 5 need paper criteria; 2 does not
+    assert "claims" not in text and "not checked" not in text
     assert "| 5 touches | 6 touches |" in text
+    synthetic_csv(tmp_path / "results.csv", ("kl", "random"), runs=2, touches=6)
+    text = summary_markdown(load_results(tmp_path / "results.csv"), DIAMETER)
+    assert "## The paper's claims on this run" in text
+    assert text.count("not checked") == 3  # claims 3, 4, 5 need more paper criteria
 
 
 def test_touches_to_reach_and_checkpoints():
@@ -134,3 +142,72 @@ def test_identical_criteria_are_labelled_as_such(tmp_path):
         g.write("\n".join([lines[0], *kl, *(ln.replace("kl,", "fisher,", 1) for ln in kl)]) + "\n")
     labels = _plot_labels(load_results(tmp_path / "results.csv"))
     assert labels == {"kl": "KL", "fisher": "Fisher (= KL)"}
+
+
+def test_success_is_measured_by_the_named_metric(tmp_path):
+    # "flip": ADI small (a symmetric-looking overlap) but ADD 5x larger, above 1 cm
+    quiet = {"random": 0.01, "mi": 0.01}
+    synthetic_csv(tmp_path / "results.csv", ("random", "mi"), add={"mi": 5.0}, spread=quiet)
+    res = load_results(tmp_path / "results.csv")
+    task = {"name": "standard", "prior_translation_range": 0.05, "tip_radius": 0.004}
+    text = summary_markdown(res, DIAMETER, success_metric="add", task=task)
+    first = text.split("\n\n")[1]
+    assert "Task `standard`: prior_translation_range = 0.05, tip_radius = 0.004." in first
+    assert "ADD < 1 cm" in first
+    answer = text.split("## Does choosing touches pay off?")[1].split("## ADD")[0]
+    assert "| success@15 (ADD < 1 cm) |" in answer and "touches to ADD < 1 cm" in answer
+    assert "| MI (belief) | 6 | 31.0 / > 30 (6 never) |" in answer  # ADD 20 mm: never below
+    stats = text.split("## Success, touches needed")[1]
+    assert "success@15 (ADI < 1 cm, the seed's metric)" in stats
+    mi_row = next(ln for ln in stats.splitlines() if ln.startswith("| MI (belief)"))
+    assert mi_row.split(" | ")[2:4] == ["0 %", "100 %"]  # by ADD, then by the seed's ADI
+    for section in ("## ADD", "## ADI (ADD-S)", "## Rotation error", "modulo the object's symm"):
+        assert section in text
+    by_adi = summary_markdown(res, DIAMETER, success_metric="adi")
+    assert "| success@15 (ADI < 1 cm) |" in by_adi and "the seed's metric" not in by_adi
+    assert "Task: not recorded." in by_adi
+    for bad in ("ADD", "rot", None):
+        with pytest.raises(ValueError, match="success_metric"):
+            summary_markdown(res, DIAMETER, success_metric=bad)
+    with pytest.raises(ValueError, match="success_metric"):
+        write_report(tmp_path, DIAMETER, success_metric="add-s")
+    with pytest.raises(ValueError, match="task"):
+        summary_markdown(res, DIAMETER, task="standard")
+
+
+def _icp_lines(text):
+    return [ln for ln in text.splitlines() if ln.startswith("| ICP on ")]
+
+
+def test_icp_baseline_is_per_agent_not_pooled(tmp_path):
+    synthetic_csv(tmp_path / "both.csv", ("kl", "random"), runs=4, touches=8)
+    lines = (tmp_path / "both.csv").read_text().splitlines()
+    kl_only = [ln for ln in lines if not ln.startswith("random,")]
+    (tmp_path / "results.csv").write_text("\n".join(kl_only) + "\n")
+    alone = _icp_lines(summary_markdown(load_results(tmp_path / "results.csv"), DIAMETER))
+    (tmp_path / "results.csv").write_text("\n".join(lines) + "\n")
+    both = _icp_lines(summary_markdown(load_results(tmp_path / "results.csv"), DIAMETER))
+    kl = [ln for ln in both if ln.startswith("| ICP on KL's touches")]
+    assert len(kl) == 2 and kl == alone  # success-metric and rotation tables, unchanged by random
+    assert len([ln for ln in both if "random's touches" in ln]) == 2
+
+
+def test_prior_row_sorts_first_and_is_explained(tmp_path):
+    synthetic_csv(tmp_path / "results.csv", ("mi", "prior", "random"), runs=6, touches=12)
+    res = load_results(tmp_path / "results.csv")
+    assert res.criteria[0] == "prior"
+    text = summary_markdown(res, DIAMETER)
+    assert "| prior (no touch) | 6 |" in text and "what touching adds" in text
+    tests = text.split("Paired tests of `mi`")[1]
+    assert "| prior (no touch) |" in tests and "ADD@10: median difference" in tests
+    assert "claims" not in text
+
+
+def test_old_header_without_icp_add_fails(tmp_path):
+    synthetic_csv(tmp_path / "new.csv", ("kl",), runs=1, touches=3)
+    rows = [ln.split(",") for ln in (tmp_path / "new.csv").read_text().splitlines()]
+    drop = rows[0].index("icp_add_m")
+    old = "\n".join(",".join(r[:drop] + r[drop + 1 :]) for r in rows) + "\n"
+    (tmp_path / "results.csv").write_text(old)
+    with pytest.raises(ValueError, match="header"):
+        load_results(tmp_path / "results.csv")

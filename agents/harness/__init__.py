@@ -7,9 +7,11 @@ is the laboratory around it and imports all three packages (``envs``, ``agents``
 - :mod:`agents.harness.batch`, :mod:`agents.harness.backends`, :mod:`agents.harness.results_dir`:
   criteria x runs on serial / process / Ray backends, streamed into a results folder that is
   refused, resumed or overwritten as asked;
-- :mod:`agents.harness.results`, :mod:`agents.harness.report`, :mod:`agents.harness.plots`,
-  :mod:`agents.harness.comparison`, :mod:`agents.harness.claims`: ``results.csv`` loaded, the
-  summary (answer table, paired tests, the paper's claims checked) and the paper's figures;
+- :mod:`agents.harness.results`, :mod:`agents.harness.report`, :mod:`agents.harness.tables`,
+  :mod:`agents.harness.plots`, :mod:`agents.harness.comparison`, :mod:`agents.harness.claims`,
+  :mod:`agents.harness.failures`: ``results.csv`` loaded, the summary by the object's success
+  metric (answer table, paired tests, error tables, the paper's claims checked, the failed runs)
+  and the paper's figures;
 - :mod:`agents.harness.video`: episode videos; :mod:`agents.harness.provenance`: what
   ``config.json`` records; :mod:`agents.harness.fuzz`: the fuzzing of actions and TIQF inputs.
 

@@ -3,15 +3,18 @@
 Each claim becomes one generated sentence: the claim, the numbers measured on this run, the rule
 used and the verdict (holds / does not hold / not checked when the run lacks what the rule needs).
 Nothing here is hand-written about a particular run; every number comes from
-:class:`agents.harness.results.Results`.
+:class:`agents.harness.results.Results`. The claims are the paper's, so they are checked by the
+paper's metric, ADI, whatever the batch's success metric; :mod:`agents.harness.report` prints
+this block only when the batch has a paper criterion (:data:`PAPER_CRITERIA`).
 
 The claims (paper §III) and the rules:
 
 1. "for all the criteria the ADI metric is < 1 cm for ~15 measurements": the median ADI at touch 15
    is < 1 cm for every paper criterion present.
 2. "the pose error iteratively reduces with increasing number of measurements": for every criterion
-   present and each error (position, rotation, ADI), the median at the last touch is below the
-   median at touch 1 (the prior: registration starts after the random touches).
+   present (but ``prior``, which never moves) and each error (position, rotation, ADI), the median
+   at the last touch is below the median at touch 1 (the prior: registration starts after the
+   random touches).
 3. "very similar performance for each criteria": the spread (max - min) of the paper criteria's
    median ADI at touch 15 is <= :data:`SIMILAR_SPREAD_M` (2 mm, a fifth of the 1 cm bar). The
    Friedman test p-value over the paired runs is reported beside it (needs >= 3 criteria).
@@ -73,7 +76,8 @@ def _claim1(res: Results, paper: list[str], t15: int) -> str:
 
 def _claim2(res: Results, t_last: int) -> str:
     first, last, fails = {}, {}, []
-    for c in res.criteria:
+    touching = [c for c in res.criteria if c != "prior"]  # the prior never moves, by design
+    for c in touching:
         for metric in ("pos_err_m", "rot_err_deg", "adi_m"):
             a = float(np.nanmedian(res.at(c, metric, int(res.touches[0]))))
             b = float(np.nanmedian(res.at(c, metric, t_last)))
@@ -81,7 +85,7 @@ def _claim2(res: Results, t_last: int) -> str:
                 first[c], last[c] = a, b
             if not b < a:
                 fails.append(f"{c} {metric}")
-    ratio = {c: last[c] / first[c] for c in res.criteria if first[c] > 0}
+    ratio = {c: last[c] / first[c] for c in touching if first[c] > 0}
     worst = max(ratio, key=ratio.get) if ratio else None
     detail = (
         f"median ADI falls from {_mm(np.median(list(first.values())))} at touch "
@@ -172,7 +176,9 @@ def check_claims(res: Results) -> str:
 
 
 def _baselines(res: Results, t15: int) -> str:
-    """Reference numbers beside the claims (no verdict): random choice and ICP at touch t15."""
+    """Reference numbers beside the claims (no verdict) at touch t15: the information-gain
+    criteria's median ADI, random touches', and the ICP baseline's on each paper criterion's own
+    touches (one number per criterion)."""
     gain = [c for c in res.criteria if c in GAIN_CRITERIA]
     parts = []
     if gain:
@@ -183,6 +189,10 @@ def _baselines(res: Results, t15: int) -> str:
         )
     if "random" in res.criteria:
         parts.append(f"random touches give {_mm(np.nanmedian(res.at('random', 'adi_m', t15)))}")
-    icp = np.concatenate([res.at(c, "icp_adi_m", t15) for c in res.criteria])
-    parts.append(f"ICP on the same touches gives {_mm(np.nanmedian(icp))}")
+    own = [c for c in PAPER_CRITERIA if c in res.criteria] or res.criteria
+    icp = _medians_at(res, own, "icp_adi_m", t15)  # per agent, never pooled over agents
+    parts.append(
+        f"ICP fed each {'paper criterion' if own[0] in PAPER_CRITERIA else 'agent'}'s own touches "
+        f"gives {_list(icp)}"
+    )
     return f"For reference (not a claim of the paper), at touch {t15}: " + "; ".join(parts) + "."

@@ -1,17 +1,24 @@
 """The answer a batch exists for: does choosing touches pay off? Touches to 1 cm and paired tests.
 
-For every agent of a batch (:class:`agents.harness.results.Results`), over the paired runs:
+Everything is measured by the batch's success metric M (:data:`agents.harness.results.
+SUCCESS_METRICS`: ADD for objects without symmetry, ADI = ADD-S for symmetric ones), and every
+column header names it. For every agent of a batch (:class:`agents.harness.results.Results`),
+over the paired runs:
 
-* touches to ADI < 1 cm, two ways: the *first* touch at which the ADI is below 1 cm, and the
-  touch from which it *stays* below 1 cm to the end of the episode (a lucky early estimate can
-  cross once and leave again). A run that never gets there counts as T + 1 in the means (T the
-  episode length; a lower bound on the truth, stated in the table);
-* success@15 (ADI < 1 cm at touch 15) and the median [IQR] ADI at touch 15, mm;
+* touches to M < 1 cm, two ways: the *first* touch at which M is below 1 cm, and the touch from
+  which it *stays* below 1 cm to the end of the episode (a lucky early estimate can cross once and
+  leave again). These counts are censored at the episode length T: a run that never gets there
+  only tells that it needs more than T touches. The means count such a run as T + 1 (a lower
+  bound of the true mean, stated in the table); the median is printed "> T" when at least half
+  of the runs never got there (:func:`median_touches`), since it is then one of the unknown counts;
+* success@15 (M < 1 cm at touch 15, over the runs that reached touch 15) and the median [IQR]
+  of M at touch 15, mm;
 * paired tests (same true pose, prior and noise in run r of every agent): the Wilcoxon
-  signed-rank test of ADI at touch 10 and of the touches-to-stay between ``mi`` and each
-  baseline present (``random``: today's baseline; ``mi_random``: random touches with the same
-  belief, so the difference is what the *choice* of touch gives; ``kl``: the paper), two-sided,
-  with the median of the paired differences.
+  signed-rank test of M at touch 10 and of the touches-to-stay between ``mi`` and each
+  baseline present (:data:`BASELINES`), two-sided, with the median of the paired differences.
+
+The ``prior`` agent touches nothing: its estimate is the prior pose throughout, so every other
+row's lead over it is what touching adds.
 
 :func:`objects_markdown` puts the answer tables of several objects (one batch each) side by side.
 """
@@ -21,65 +28,93 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import wilcoxon
 
-from agents.harness.results import SUCCESS_ADI_M
+from agents.harness.results import (
+    METRIC_NAMES,
+    SUCCESS_ADI_M,
+    Results,
+    success_column,
+    touches_to_reach,
+)
 
 ANSWER_TOUCH = 15
-"""Touch at which success and ADI are reported in the answer table."""
+"""Touch at which success and the error are reported in the answer table."""
 
 TEST_TOUCH = 10
-"""Touch at which the paired ADI test is run."""
+"""Touch at which the paired error test is run."""
 
-BASELINES = ("random", "mi_random", "kl")
-"""What ``mi`` is tested against, when present."""
+BASELINES = ("prior", "random", "mi_random", "kl")
+"""What ``mi`` is tested against, when present: ``prior`` (no touch: what touching adds),
+``random`` (today's baseline), ``mi_random`` (random touches with the same belief: what the
+*choice* of touch gives), ``kl`` (the paper)."""
 
 
-def touches_to_stay(adi: np.ndarray, touches: np.ndarray, threshold: float) -> np.ndarray:
-    """(R,) first touch from which ADI stays below ``threshold`` to the end; inf if never.
+def touches_to_stay(err: np.ndarray, touches: np.ndarray, threshold: float) -> np.ndarray:
+    """(R,) first touch from which ``err`` stays below ``threshold`` to the end; inf if never.
 
     Args:
-        adi: (R, T) ADI per run and touch (m). touches: (T,) touch counts. threshold: m.
+        err: (R, T) error per run and touch (m; NaN counts as above). touches: (T,) touch
+            counts. threshold: m.
     """
-    above = ~(adi < threshold)  # NaN counts as above
+    above = ~(err < threshold)  # NaN counts as above
     last_above = np.where(above.any(axis=1), above.shape[1] - 1 - np.argmax(above[:, ::-1], 1), -1)
-    out = np.full(len(adi), np.inf)
+    out = np.full(len(err), np.inf)
     ok = last_above < above.shape[1] - 1
     out[ok] = touches[last_above[ok] + 1]
     return out
 
 
-def _first(adi: np.ndarray, touches: np.ndarray, threshold: float) -> np.ndarray:
-    below = adi < threshold
-    return np.where(below.any(axis=1), touches[np.argmax(below, axis=1)], np.inf).astype(float)
+def censored_mean(x: np.ndarray, cap: int) -> float:
+    """Mean of touch counts ``x`` (R,) with a never-reached run (inf) counted as ``cap`` + 1:
+    a lower bound of the true mean when some runs never got there."""
+    return float(np.mean(np.where(np.isfinite(x), x, cap + 1)))
 
 
-def _censored_mean(x: np.ndarray, cap: float) -> float:
-    return float(np.mean(np.where(np.isfinite(x), x, cap)))
+def median_touches(x: np.ndarray, cap: int) -> str:
+    """Median of touch counts ``x`` (R,), inf = never within ``cap`` touches, as text.
+
+    The median is a number only when more than half of the runs got there (it is then set by
+    counts that are known); otherwise at least half of the runs needed more than ``cap`` touches
+    and it reads "> cap" (e.g. [3, 4, 12, inf, inf, inf] with cap 15: "> 15"); "–" if empty.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return "–"
+    finite = np.isfinite(x)
+    if 2 * int(finite.sum()) <= x.size:
+        return f"> {cap}"
+    return f"{float(np.median(x)):g}"  # inf sorts last; both middle values are finite here
 
 
-def _fmt_touches(x: np.ndarray, cap: int) -> str:
+def fmt_touches(x: np.ndarray, cap: int) -> str:
+    """Censored "mean / median (k never)" of touch counts ``x`` (R,), over ``cap`` touches."""
     never = int(np.sum(~np.isfinite(x)))
-    med = float(np.median(np.where(np.isfinite(x), x, cap + 1)))
-    med_s = f"{med:.0f}" if med <= cap else f"> {cap}"
     tail = f" ({never} never)" if never else ""
-    return f"{_censored_mean(x, cap + 1):.1f} / {med_s}{tail}"
+    return f"{censored_mean(x, cap):.1f} / {median_touches(x, cap)}{tail}"
 
 
-def agent_stats(res, criterion: str) -> dict:
-    """Per-run arrays and summary numbers of one agent (see the module docstring)."""
+def agent_stats(res: Results, criterion: str, success_metric: str = "add") -> dict:
+    """Per-run arrays and summary numbers of one agent by ``success_metric`` ("add"/"adi").
+
+    Returns a dict: ``first``, ``stay`` (R,) touch counts (inf: never), ``err_answer``,
+    ``err_test`` (R,) the metric (m) at touches 15 and 10 (or the last), ``success`` fraction of
+    the runs finished at touch 15 with the metric < 1 cm, ``mean_first``, ``mean_stay`` censored
+    means (never = T + 1).
+    """
+    col = success_column(success_metric)
     t_end = int(res.touches[-1])
-    t_ans = min(ANSWER_TOUCH, t_end)
-    adi = res.data[criterion]["adi_m"]
-    first = _first(adi, res.touches, SUCCESS_ADI_M)
-    stay = touches_to_stay(adi, res.touches, SUCCESS_ADI_M)
-    at = res.at(criterion, "adi_m", t_ans)
+    err = res.data[criterion][col]
+    first = touches_to_reach(err, res.touches, SUCCESS_ADI_M)
+    stay = touches_to_stay(err, res.touches, SUCCESS_ADI_M)
+    at = res.at(criterion, col, min(ANSWER_TOUCH, t_end))
+    done = np.isfinite(at)
     return {
         "first": first,
         "stay": stay,
-        "adi_answer": at,
-        "adi_test": res.at(criterion, "adi_m", min(TEST_TOUCH, t_end)),
-        "success": float(np.mean(at < SUCCESS_ADI_M)),
-        "mean_first": _censored_mean(first, t_end + 1),
-        "mean_stay": _censored_mean(stay, t_end + 1),
+        "err_answer": at,
+        "err_test": res.at(criterion, col, min(TEST_TOUCH, t_end)),
+        "success": float(np.mean(at[done] < SUCCESS_ADI_M)) if done.any() else float("nan"),
+        "mean_first": censored_mean(first, t_end),
+        "mean_stay": censored_mean(stay, t_end),
     }
 
 
@@ -94,48 +129,74 @@ def paired_test(a: np.ndarray, b: np.ndarray) -> tuple[float, float, int]:
     return float(np.median(d)), float(wilcoxon(a[ok], b[ok]).pvalue), int(ok.sum())
 
 
-def answer_table(res, labels: dict[str, str]) -> list[str]:
-    """Markdown lines: one row per agent (touches to 1 cm, success, ADI) and the paired tests."""
+def _pct(x: float) -> str:
+    return "–" if not np.isfinite(x) else f"{100 * x:.0f} %"
+
+
+def _mm_iqr(x: np.ndarray) -> str:
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return "–"
+    q25, q50, q75 = 1e3 * np.percentile(x, [25, 50, 75])
+    return f"{q50:.1f} [{q25:.1f}–{q75:.1f}]"
+
+
+def answer_table(res: Results, labels: dict[str, str], success_metric: str = "add") -> list[str]:
+    """Markdown lines: one row per agent (touches to 1 cm, success, error at touch 15, all by
+    ``success_metric``), the censoring and ``prior`` notes, and the paired tests of ``mi``."""
+    success_column(success_metric)  # ValueError on an unknown metric
+    m = METRIC_NAMES[success_metric]
     t_end = int(res.touches[-1])
     t_ans = min(ANSWER_TOUCH, t_end)
-    stats = {c: agent_stats(res, c) for c in res.criteria}
+    stats = {c: agent_stats(res, c, success_metric) for c in res.criteria}
     lines = [
-        f"| agent | runs | touches to ADI < 1 cm, first: mean / median | stays below: mean / "
-        f"median | success@{t_ans} | ADI@{t_ans} median [IQR], mm |",
+        f"| agent | runs | touches to {m} < 1 cm, first: mean / median | stays below: mean / "
+        f"median | success@{t_ans} ({m} < 1 cm) | {m}@{t_ans} median [IQR], mm |",
         "|---|---|---|---|---|---|",
     ]
     for c, s in stats.items():
-        q25, q50, q75 = 1e3 * np.nanpercentile(s["adi_answer"], [25, 50, 75])
         lines.append(
-            f"| {labels.get(c, c)} | {len(s['first'])} | {_fmt_touches(s['first'], t_end)} | "
-            f"{_fmt_touches(s['stay'], t_end)} | {100 * s['success']:.0f} % | "
-            f"{q50:.1f} [{q25:.1f}–{q75:.1f}] |"
+            f"| {labels.get(c, c)} | {len(s['first'])} | {fmt_touches(s['first'], t_end)} | "
+            f"{fmt_touches(s['stay'], t_end)} | {_pct(s['success'])} | "
+            f"{_mm_iqr(s['err_answer'])} |"
         )
-    lines += ["", f"A run that never gets below 1 cm counts as {t_end + 1} touches in the means."]
+    lines += [
+        "",
+        f"A run that never gets below 1 cm counts as {t_end + 1} touches in the means (so a mean "
+        f'is a lower bound); a median reads "> {t_end}" when at least half of the runs never got '
+        f"there within {t_end} touches.",
+    ]
+    if "prior" in stats:
+        lines += [
+            "",
+            f"The {labels.get('prior', 'prior')} row is the prior pose itself, never updated: "
+            "the other rows' lead over it is what touching adds.",
+        ]
     if "mi" in stats:
-        lines += ["", *_test_lines(stats, labels, min(TEST_TOUCH, t_end), t_end)]
+        lines += ["", *_test_lines(stats, labels, min(TEST_TOUCH, t_end), t_end, m)]
     return lines
 
 
-def _test_lines(stats: dict, labels: dict[str, str], t_test: int, t_end: int) -> list[str]:
+def _test_lines(stats: dict, labels: dict[str, str], t_test: int, t_end: int, m: str) -> list[str]:
     mi = stats["mi"]
     lines = [
         "Paired tests of `mi` against each baseline (Wilcoxon signed-rank, two-sided; "
-        "difference = mi − baseline, negative favours mi):",
+        "difference = mi − baseline, negative favours mi; a run that never stays below 1 cm "
+        f"counts as {t_end + 1} touches):",
         "",
-        f"| baseline | ADI@{t_test}: median difference, mm | p | touches to stay below 1 cm: "
-        "median difference | p | pairs |",
+        f"| baseline | {m}@{t_test}: median difference, mm | p | touches to stay below "
+        f"{m} < 1 cm: median difference | p | pairs |",
         "|---|---|---|---|---|---|",
     ]
     for b in BASELINES:
         if b not in stats:
             continue
-        d_adi, p_adi, n = paired_test(mi["adi_test"], stats[b]["adi_test"])
+        d_err, p_err, n = paired_test(mi["err_test"], stats[b]["err_test"])
         stay_a = np.where(np.isfinite(mi["stay"]), mi["stay"], t_end + 1)  # never: T + 1
         stay_b = np.where(np.isfinite(stats[b]["stay"]), stats[b]["stay"], t_end + 1)
         d_st, p_st, _ = paired_test(stay_a, stay_b)
         lines.append(
-            f"| {labels.get(b, b)} | {1e3 * d_adi:+.1f} | {_p(p_adi)} | {d_st:+.1f} | {_p(p_st)} "
+            f"| {labels.get(b, b)} | {1e3 * d_err:+.1f} | {_p(p_err)} | {d_st:+.1f} | {_p(p_st)} "
             f"| {n} |"
         )
     return lines
@@ -145,12 +206,32 @@ def _p(p: float) -> str:
     return "–" if not np.isfinite(p) else (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}")
 
 
-def objects_markdown(results: dict, labels: dict[str, str]) -> str:
-    """Markdown of the answer table of each object: ``results`` maps an object's name to its
-    :class:`agents.harness.results.Results` (one batch each, the same seeds)."""
+def objects_markdown(
+    results: dict[str, Results], labels: dict[str, str], metrics: dict[str, str] | None = None
+) -> str:
+    """Markdown of the answer table of each object, each by its own success metric.
+
+    Args:
+        results: an object's name -> its :class:`agents.harness.results.Results` (one batch
+            each, the same seeds).
+        labels: agent name -> table label.
+        metrics: an object's name -> its success metric ("add" or "adi", from the object's
+            symmetry); an object left out is measured by "add". A name not in ``results`` or an
+            unknown metric raises ValueError.
+    """
+    metrics = dict(metrics or {})
+    unknown = sorted(set(metrics) - set(results))
+    if unknown:
+        raise ValueError(f"metrics names objects {unknown} not in results {sorted(results)}")
     out = ["# Active touches on several objects", ""]
     for name, res in results.items():
+        metric = metrics.get(name, "add")
+        success_column(metric)
         n = len(res.runs)
-        out += [f"## {name} ({n} paired runs x {int(res.touches[-1])} touches)", ""]
-        out += answer_table(res, labels) + [""]
+        out += [
+            f"## {name} ({n} paired runs x {int(res.touches[-1])} touches; success metric "
+            f"{METRIC_NAMES[metric]})",
+            "",
+        ]
+        out += answer_table(res, labels, metric) + [""]
     return "\n".join(out)

@@ -1,13 +1,16 @@
-"""The paper's two figures from :class:`agents.harness.results.Results`, written atomically.
+"""The paper's figures from :class:`agents.harness.results.Results`, written atomically.
 
-- :func:`plot_errors_vs_touches` (paper Fig. 2): position (m), rotation (deg) and ADI (m) vs
-  touches, median and IQR band per criterion, the ICP baseline dashed;
-- :func:`plot_adi_boxplots` (paper Fig. 3): ADI box plots per criterion at increasing touches.
+- :func:`plot_errors_vs_touches` (paper Fig. 2, plus ADD): position (mm), rotation (deg, modulo
+  the object's symmetry), ADD and ADI (mm) vs touches, median and IQR band per criterion, and
+  dashed in the same colour the ICP baseline fed that criterion's own touches;
+- :func:`plot_error_boxplots` / :func:`plot_adi_boxplots` (paper Fig. 3): box plots of one error
+  (ADI in the paper; ADD too when it is the success metric) per criterion at increasing touches.
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +18,11 @@ import numpy as np
 from agents.harness.results import (
     CRITERIA_ORDER,
     LABELS,
+    METRIC_NAMES,
     SUCCESS_ADI_M,
     Results,
     checkpoints,
-    pooled_icp,
+    success_column,
 )
 
 
@@ -43,13 +47,13 @@ def _colors(criteria: list[str]) -> dict[str, tuple]:
     import matplotlib
 
     cmap = matplotlib.colormaps["tab10"]
-    extra = [c for c in criteria if c not in CRITERIA_ORDER]
-    colors = {
-        c: cmap(CRITERIA_ORDER.index(c) if c in CRITERIA_ORDER else 7 + extra.index(c) % 3)
-        for c in criteria
-    }
+    known = [c for c in CRITERIA_ORDER if c != "prior"]  # colour indexes as before `prior`
+    extra = [c for c in criteria if c not in known]
+    colors = {c: cmap(known.index(c) if c in known else 7 + extra.index(c) % 3) for c in criteria}
     if "mi" in colors:
-        colors["mi"] = (0.0, 0.0, 0.0, 1.0)  # the answer's agent: black, beside the dashed ICP
+        colors["mi"] = (0.0, 0.0, 0.0, 1.0)  # the answer's agent: black
+    if "prior" in colors:
+        colors["prior"] = (0.55, 0.55, 0.55, 1.0)  # the no-touch baseline: grey
     return colors
 
 
@@ -63,35 +67,58 @@ def _plain_log_ticks(ax) -> None:
     ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
 
 
-def plot_errors_vs_touches(res: Results, path: str | Path, n_random_touches: int = 3) -> Path:
-    """Paper Fig. 2: three panels (position mm, rotation deg, ADI mm) vs touches, the median
-    with its IQR band per criterion (medians: a few diverged runs do not hide the typical one).
+def _quartiles(x: np.ndarray, scale: float) -> np.ndarray:
+    """(3, T) scaled 25/50/75 % percentiles over runs of ``x`` (R, T); NaN where no run has one."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns (e.g. an older CSV)
+        return scale * np.nanpercentile(x, [25, 50, 75], axis=0)
 
-    The touches before the paper agents' registration (``n_random_touches``) are shaded grey.
+
+PANELS = (
+    ("pos_err_m", "position error (mm)", 1e3),
+    ("rot_err_deg", "rotation error mod symmetry (deg)", 1.0),
+    ("add_m", "ADD (mm)", 1e3),
+    ("adi_m", "ADI = ADD-S (mm)", 1e3),
+)
+"""Panels of :func:`plot_errors_vs_touches`: column, axis label, scale from SI."""
+
+
+def _panel(ax, res: Results, metric: str, scale: float, colors, labels) -> None:
+    t = res.touches
+    for c in res.criteria:
+        q25, q50, q75 = _quartiles(res.data[c][metric], scale)
+        ax.plot(t, q50, color=colors[c], lw=1.8, label=labels[c])
+        ax.fill_between(t, q25, q75, color=colors[c], alpha=0.08, lw=0)
+        icp = _quartiles(res.data[c]["icp_" + metric], scale)[1]
+        ax.plot(t, icp, color=colors[c], ls="--", lw=1.0, alpha=0.7, label="_nolegend_")
+
+
+def plot_errors_vs_touches(
+    res: Results, path: str | Path, n_random_touches: int = 3, success_metric: str = "add"
+) -> Path:
+    """Paper Fig. 2 plus ADD: four panels (position mm, rotation deg, ADD mm, ADI mm) vs
+    touches, the median with its IQR band per criterion (medians: a few diverged runs do not
+    hide the typical one), dashed the ICP baseline on that criterion's own touches.
+
+    The touches before the paper agents' registration (``n_random_touches``) are shaded grey; the
+    1 cm bar is drawn on the ADD and ADI panels, the success metric's panel title says so.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
+    success = success_column(success_metric)
     colors, labels = _colors(res.criteria), _plot_labels(res)
-    panels = (
-        ("pos_err_m", "icp_pos_err_m", "position error (mm)", 1e3),
-        ("rot_err_deg", "icp_rot_err_deg", "rotation error (deg)", 1.0),
-        ("adi_m", "icp_adi_m", "ADI (mm)", 1e3),
-    )
-    icp = pooled_icp(res)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), constrained_layout=True)
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(19, 4.8), constrained_layout=True)
     t = res.touches
-    for ax, (metric, icp_metric, ylabel, scale) in zip(axes, panels, strict=True):
-        for c in res.criteria:
-            q25, q50, q75 = scale * np.nanpercentile(res.data[c][metric], [25, 50, 75], axis=0)
-            ax.plot(t, q50, color=colors[c], lw=1.8, label=labels[c])
-            ax.fill_between(t, q25, q75, color=colors[c], alpha=0.08, lw=0)
-        ax.plot(t, scale * np.nanmedian(icp[icp_metric], axis=0), "k--", lw=1.5,
-                label="ICP baseline")  # fmt: skip
-        if metric == "adi_m":
+    for ax, (metric, ylabel, scale) in zip(axes, PANELS, strict=True):
+        _panel(ax, res, metric, scale, colors, labels)
+        if metric in ("add_m", "adi_m"):
             ax.axhline(1e3 * SUCCESS_ADI_M, color="grey", ls=":", lw=1.2, label="1 cm")
+        if metric == success:
+            ax.set_title(f"success metric: {METRIC_NAMES[success_metric]} < 1 cm")
         if n_random_touches > 0:
             ax.axvspan(t[0], n_random_touches + 0.5, color="0.85", alpha=0.5, lw=0)
         ax.set_xlabel("touches")
@@ -99,12 +126,13 @@ def plot_errors_vs_touches(res: Results, path: str | Path, n_random_touches: int
         ax.set_xlim(t[0], t[-1])
         ax.set_ylim(bottom=0)
         ax.grid(True, alpha=0.3)
-    handles, labels = axes[0].get_legend_handles_labels()
-    h2, l2 = axes[2].get_legend_handles_labels()
-    handles.append(h2[l2.index("1 cm")])
-    labels.append("1 cm")
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6),
-               frameon=False)  # fmt: skip
+    handles, names = axes[0].get_legend_handles_labels()
+    handles.append(Line2D([], [], color="grey", ls=":", lw=1.2))
+    names.append("1 cm")
+    handles.append(Line2D([], [], color="black", ls="--", lw=1.0))
+    names.append("ICP on that agent's touches")
+    ncol = min(len(names), 6)
+    fig.legend(handles, names, loc="outside lower center", ncol=ncol, frameon=False)
     fig.suptitle(
         f"Pose error vs touches, median and IQR over {len(res.runs)} runs (grey: the "
         f"{n_random_touches} random touches before the paper agents register)"
@@ -114,18 +142,27 @@ def plot_errors_vs_touches(res: Results, path: str | Path, n_random_touches: int
 
 def plot_adi_boxplots(res: Results, path: str | Path) -> Path:
     """Paper Fig. 3: ADI box plots, one group per touch checkpoint, one box per criterion."""
+    return plot_error_boxplots(res, path, "adi_m")
+
+
+def plot_error_boxplots(res: Results, path: str | Path, metric: str = "adi_m") -> Path:
+    """Box plots of ``metric`` ("adi_m" or "add_m", shown in mm), one group per touch
+    checkpoint, one box per criterion, log scale."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    names = {"adi_m": "ADI", "add_m": "ADD"}
+    if metric not in names:
+        raise ValueError(f"metric must be one of {sorted(names)}, got {metric!r}")
     colors, labels = _colors(res.criteria), _plot_labels(res)
     cps = checkpoints(int(res.touches[-1]))
     n = len(res.criteria)
     width = 0.8 / n
     fig, ax = plt.subplots(figsize=(max(7.0, 0.3 * n * len(cps) + 2.5), 5.0))
     for j, c in enumerate(res.criteria):
-        data = [1e3 * v[np.isfinite(v)] for v in (res.at(c, "adi_m", t) for t in cps)]
+        data = [1e3 * v[np.isfinite(v)] for v in (res.at(c, metric, t) for t in cps)]
         pos = np.arange(len(cps)) + (j - (n - 1) / 2) * width
         bp = ax.boxplot(data, positions=pos, widths=0.9 * width, patch_artist=True, showfliers=True)
         for box in bp["boxes"]:
@@ -140,10 +177,12 @@ def plot_adi_boxplots(res: Results, path: str | Path) -> Path:
     ax.set_xlim(-0.5, len(cps) - 0.5)
     _plain_log_ticks(ax)
     ax.set_xlabel("touches")
-    ax.set_ylabel("ADI (mm)")
+    ax.set_ylabel(f"{names[metric]} (mm)")
     ax.grid(True, axis="y", which="both", alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    ax.set_title(f"ADI per criterion at increasing touches ({len(res.runs)} runs, log scale)")
+    ax.set_title(
+        f"{names[metric]} per criterion at increasing touches ({len(res.runs)} runs, log scale)"
+    )
     fig.tight_layout()
     return _save(fig, path)
 
