@@ -230,8 +230,9 @@ def _finish(plan: BatchPlan, stream: rd.CsvStream, ran: int, wall: float, report
         from agents.harness.report import write_report
 
         note = f"Interrupted: {episodes} of {plan.total} episodes finished." if interrupted else ""
-        s = plan.config.settings
-        write_report(plan.out, plan.diameter, s.n_random_touches, s.preset, note=note)
+        s, cfg = plan.config.settings, plan.cfg
+        metric, task = cfg["success_metric"], cfg["task"]
+        write_report(plan.out, plan.diameter, s.n_random_touches, s.preset, note, metric, task)
     return episodes
 
 
@@ -350,7 +351,8 @@ def execute_objects(
                 rd.remove_batch_folder(folder)
     results = [execute_batch(p, progress) for p in plan.plans]
     tables = {n: load_results(r.csv_path) for n, r in zip(plan.names, results, strict=True)}
-    rd.write_text_atomic(plan.out / "summary.md", objects_markdown(tables, LABELS))
+    metrics = {n: p.cfg["success_metric"] for n, p in zip(plan.names, plan.plans, strict=True)}
+    rd.write_text_atomic(plan.out / "summary.md", objects_markdown(tables, LABELS, metrics))
     return results
 
 

@@ -103,9 +103,21 @@ def _full_kwargs(agent_cls, config_cls, kwargs: dict) -> dict:
     return args | asdict(config_cls.from_kwargs(args.pop("config"), **own))
 
 
+def object_symmetry(asset) -> dict:
+    """The object's declared symmetry (its ``meta.json`` key ``symmetry``; ``{"kind": "none"}``
+    for an asset that declares none)."""
+    return dict(getattr(asset, "symmetry", None) or {"kind": "none"})
+
+
+def success_metric(symmetry: dict) -> str:
+    """The report's success metric for an object of ``symmetry`` (BOP convention): ``"add"``
+    without symmetry, ``"adi"`` (ADD-S) for a symmetric object."""
+    return "add" if symmetry.get("kind", "none") == "none" else "adi"
+
+
 def describe_object_and_defaults(settings: RolloutSettings) -> dict:
-    """Object diameter (m), the task the agents are told (``info["task"]``) and the full env and
-    agent arguments (defaults + these settings).
+    """Object diameter (m) and symmetry, the report's success metric, the task the agents are
+    told (``info["task"]``) and the full env and agent arguments (defaults + these settings).
 
     Builds the env once without rendering (safe before spawning workers).
     """
@@ -117,6 +129,7 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
     env = gymnasium.make("TactilePose-v0", **kwargs)
     try:
         diameter = object_diameter(env.unwrapped.object_mesh.vertices)
+        symmetry = object_symmetry(env.unwrapped.asset)
         env_args = _defaults(type(env.unwrapped).__init__) | kwargs
     finally:
         env.close()
@@ -124,6 +137,8 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
     belief_args = _full_kwargs(BeliefAgent, BeliefAgentConfig, settings.agent_kwargs("mi"))
     return {
         "object_diameter_m": diameter,
+        "object_symmetry": symmetry,
+        "success_metric": success_metric(symmetry),
         "task": settings.task_info(),
         "env_kwargs": env_args,
         "agent_kwargs": agent_args,

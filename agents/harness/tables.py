@@ -79,6 +79,8 @@ def _icp_rows(res: Results, icp_metric: str, fmt, bar: float | None) -> list[str
     t_succ = min(SUCCESS_TOUCH, int(res.touches[-1]))
     rows = []
     for c in res.criteria:
+        if c == "prior":  # it touches nothing: its ICP row would be the prior again
+            continue
         cells = [median_iqr(res.at(c, icp_metric, t), fmt) for t in cps]
         if bar is not None:
             cells.append(_rate(res.at(c, icp_metric, t_succ), bar))
@@ -97,7 +99,7 @@ def icp_tables(res: Results, success_metric: str = "add") -> list[str]:
     return [
         "Point-to-point ICP from the prior, fed the contacts of each agent's own runs (one row "
         "per agent, never pooled over agents: a row does not depend on the other agents of the "
-        "batch). Median [IQR] over runs.",
+        "batch; none for `prior`, which touches nothing). Median [IQR] over runs.",
         "",
         f"{m}, mm:",
         "",
