@@ -19,6 +19,7 @@ from envs.scene import SceneConfig, build_free_scene, build_scene, compile_scene
 from envs.spaces import env_spaces
 from envs.tasks import DEFAULT_TASK, draw_poses, resolve_task, task_info
 
+
 class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     r"""Active tactile pose estimation: a probe finger touches an object fixed at an unknown pose.
 
@@ -240,21 +241,15 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         free = compile_scene(build_free_scene(config))  # the probe alone: contact-free steps
         self.probe = Probe(self.model, self.data, settings, free)
         self._object_body = self.probe.physics.object_body
-        # Bounding radius r_obj of the object about its frame origin, its volume centroid (m).
-        self._object_radius = float(np.linalg.norm(self.object_mesh.vertices, axis=1).max())
-        check_geometry(
-            max(self._object_radius, self.probe.hull_radius),
-            float(tip_radius),
-            float(standoff),
-            self.prior_translation_range,
-            float(self.task.truth_position_range),
-        )
+        self._check_geometry(float(tip_radius), float(standoff))
         self._renderer = SceneRenderer(self.model, int(width), int(height), camera)
         self._camera_pos = self.model.cam_pos.copy()  # (ncam, 3) framed on the world origin
         self._frame_callback: Callable[[np.ndarray], None] | None = None
         self._frame_dt = 1.0 / 30.0
 
-        self.action_space, self.observation_space = env_spaces(self.noise_std, 1.0 + self.prior_translation_range)
+        self.action_space, self.observation_space = env_spaces(
+            self.noise_std, 1.0 + self.prior_translation_range
+        )
         self._pose = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         self._prior = self._pose.copy()
         self._touches = 0
@@ -266,8 +261,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self._place_object()
         # The ball the robot knows holds the object (reference surface and collision hulls):
         # |p_true - p_prior| <= sqrt(3) range.
-        r_obj = max(self._object_radius, self.probe.hull_radius)
-        reach = r_obj + math.sqrt(3.0) * self.prior_translation_range
+        reach = self._object_radius + math.sqrt(3.0) * self.prior_translation_range
         self.probe.set_search_region(self._prior[:3], reach)
         self._renderer.search_region = (self._prior[:3].copy(), reach)
         mujoco.mj_resetData(self.model, self.data)
@@ -277,6 +271,17 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         info = self._info(None, 0.0, 0.0)
         info["task"] = dict(self.task_info)
         return self._obs(False, zeros, zeros, 0.0), info
+
+    def _check_geometry(self, tip_radius: float, standoff: float) -> None:
+        """The bounds from the object's size: ``envs.env_args.check_geometry`` with r_obj, the
+        bounding radius of the object (its reference mesh and its collision hulls) about its
+        frame origin, its volume centroid (m)."""
+        mesh_radius = float(np.linalg.norm(self.object_mesh.vertices, axis=1).max())
+        self._object_radius = max(mesh_radius, self.probe.hull_radius)  # r_obj (m)
+        position = float(self.task.truth_position_range)
+        check_geometry(
+            self._object_radius, tip_radius, standoff, self.prior_translation_range, position
+        )
 
     def _place_object(self) -> None:
         """Fix the object at the true pose; the cameras keep their view of it (they move with

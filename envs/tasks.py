@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 from envs.env_args import is_real
 
 ORIENTATIONS = ("uniform", "upright")
-"""How the truth's orientation is drawn: uniform on SO(3), or upright (world z) with a uniform yaw."""
+"""How the truth's orientation is drawn: uniform on SO(3), or upright (z up) with a uniform yaw."""
 
 
 @dataclasses.dataclass(frozen=True)

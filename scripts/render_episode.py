@@ -21,6 +21,7 @@ from tqdm import tqdm  # noqa: E402
 from agents import AGENT_NAMES  # noqa: E402
 from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed  # noqa: E402
 from agents.harness.video import record_episode  # noqa: E402
+from envs.tasks import DEFAULT_TASK, TASKS  # noqa: E402
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -31,6 +32,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--run", type=int, default=0, help="run index (as in rollouts.py)")
     p.add_argument("--candidates", type=int, default=500, help="candidate rays per decision")
     p.add_argument("--object", default="bunny", help="bundled object name or mesh path")
+    tasks = sorted(TASKS)
+    p.add_argument("--task", choices=tasks, default=DEFAULT_TASK, help="envs/tasks.py")
     p.add_argument("--noise-std", type=float, default=0.005, help="contact noise std per axis (m)")
     p.add_argument("--width", type=int, default=640, help="frame width (multiple of 16)")
     p.add_argument("--height", type=int, default=480, help="frame height (multiple of 16)")
@@ -44,6 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         settings = RolloutSettings(
             object=args.object,
+            task=args.task,
             noise_std=args.noise_std,
             touches=args.touches,
             candidates=args.candidates,
@@ -64,7 +68,8 @@ def main(argv: list[str] | None = None) -> None:
     last = rows[-1]
     print(
         f"{args.out}: {args.criterion} run {args.run} seed {spec.seed}, {len(rows)} touches, "
-        f"final ADI {1000 * last['adi_m']:.1f} mm"
+        f"final ADD {1000 * last['add_m']:.1f} mm, ADI {1000 * last['adi_m']:.1f} mm, rotation "
+        f"error {last['rot_err_deg']:.1f} deg"
     )
 
 
