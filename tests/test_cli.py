@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _gl import gl_backend_error
+from _rows import assert_rows_close, values_close
 
 from agents.harness.batch import BatchConfig, run_batch
 from agents.harness.rollout import CSV_COLUMNS, RolloutSettings
@@ -55,10 +56,11 @@ def test_rollouts_cli_end_to_end(tmp_path):
     for run in range(RUNS):
         assert by[("kl", run, 1)]["seed"] == by[("random", run, 1)]["seed"]
         for t in (1, 2, 3):
-            assert by[("kl", run, t)]["adi_m"] == by[("random", run, t)]["adi_m"]
+            assert values_close(by[("kl", run, t)]["adi_m"], by[("random", run, t)]["adi_m"])
     assert by[("kl", 0, 1)]["seed"] != by[("kl", 1, 1)]["seed"]
 
-    # the spawned worker computed exactly what this process computes for the same batch
+    # the spawned worker computed what this process computes for the same batch (floats within
+    # _rows' tolerance: another process)
     serial = tmp_path / "serial"
     config = BatchConfig(
         criteria=CRITERIA,
@@ -72,7 +74,7 @@ def test_rollouts_cli_end_to_end(tmp_path):
         again = list(csv.DictReader(f))
     timing = ("decide_ms", "update_ms")
     strip = [{k: v for k, v in r.items() if k not in timing} for r in rows]
-    assert strip == [{k: v for k, v in r.items() if k not in timing} for r in again]
+    assert_rows_close(strip, [{k: v for k, v in r.items() if k not in timing} for r in again])
 
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["finished"] is True and cfg["episodes"] == len(CRITERIA) * (RUNS + videos)

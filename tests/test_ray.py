@@ -1,5 +1,6 @@
 """The Ray backend: a local Ray (2 CPUs, no dashboard) started once for the module and shut down;
-rows identical to the process backend's in every non-timing column; chunked episodes."""
+rows equal to the process backend's in every non-timing column (floats within
+``_rows``' tolerance: other processes); chunked episodes."""
 
 import csv
 import os
@@ -8,6 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
+from _rows import assert_rows_close
 
 from agents.harness.backends import RAY_CHUNKS_PER_WORKER, Job, WorkerDied, ray_chunks
 from agents.harness.batch import BatchConfig, run_batch
@@ -70,7 +72,7 @@ def test_ray_rows_equal_process_rows(local_ray, tmp_path):
     seen = []
     result = run_batch(ray_config, tmp_path / "ray", progress=lambda d, t, j: seen.append(d))
     assert seen == list(range(1, 7)) and result.episodes == 6
-    assert rows_of(tmp_path / "ray") == rows_of(tmp_path / "process")
+    assert_rows_close(rows_of(tmp_path / "ray"), rows_of(tmp_path / "process"))
     assert (tmp_path / "ray" / "summary.md").is_file()
     assert local_ray.is_initialized()  # a Ray it did not start is left running
     assert no_actors_left()  # its actors are killed

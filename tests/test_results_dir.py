@@ -8,6 +8,7 @@ import os
 import signal
 
 import pytest
+from _rows import assert_rows_close
 
 from agents.harness.backends import WorkerDied
 from agents.harness.batch import BatchConfig, run_batch, run_objects
@@ -117,7 +118,7 @@ def test_resume_reruns_an_episode_cut_short_on_another_backend(tmp_path, referen
     other = BatchConfig(**{**CONFIG.__dict__, "backend": "process", "workers": 1})
     result = run_batch(other, tmp_path, report=False, existing="resume")
     assert result.ran == 2
-    assert rows_of(tmp_path) == reference
+    assert_rows_close(rows_of(tmp_path), reference)  # the resumed rows come from a worker process
 
 
 def test_resume_with_another_configuration_is_refused(tmp_path):
@@ -148,10 +149,11 @@ def test_dead_worker_is_named_and_finished_rows_are_kept(tmp_path, reference):
 
     with pytest.raises(WorkerDied, match=r"episode random run 0 \(seed \d+\).*exit code -9"):
         run_batch(config, tmp_path, progress=kill_worker)
-    assert rows_of(tmp_path) == [r for r in reference if (r["criterion"], r["run"]) == ("kl", "0")]
+    kept = [r for r in reference if (r["criterion"], r["run"]) == ("kl", "0")]
+    assert_rows_close(rows_of(tmp_path), kept)  # rows of a worker process
     assert not multiprocessing.active_children()
     run_batch(config, tmp_path, existing="resume", report=False)
-    assert rows_of(tmp_path) == reference
+    assert_rows_close(rows_of(tmp_path), reference)
 
 
 def test_objects_follow_the_same_rules(tmp_path):

@@ -1,5 +1,6 @@
 """Episode videos: an mp4 of a few touches, read back, shows the probe moving."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -43,7 +44,9 @@ def test_render_episode_writes_moving_frames(gl, tmp_path):
     runner = EpisodeRunner(RolloutSettings(touches=touches, candidates=60))
     rows = runner.run(EpisodeSpec("kl", 0, run_seed(0, 0)))
     runner.close()
-    assert f"final ADI {1000 * rows[-1]['adi_m']:.1f} mm" in proc.stdout, proc.stdout
+    printed = re.search(r"final ADI (\d+\.\d) mm", proc.stdout)  # rounded to 0.1 mm
+    assert printed, proc.stdout  # another process: compared within the rounding, not as text
+    assert abs(float(printed.group(1)) - 1000 * rows[-1]["adi_m"]) <= 0.05 + 1e-6, proc.stdout
 
     frames = read_frames(out)
     n, h, w, c = frames.shape
