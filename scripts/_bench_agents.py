@@ -23,15 +23,20 @@ from agents.harness.batch import BatchConfig, run_batch  # noqa: E402
 from agents.harness.claims import PAPER_CRITERIA  # noqa: E402
 from agents.harness.rollout import RolloutSettings  # noqa: E402
 
+BENCH_TASK = "paper"  # the task of the committed figures (bench_results.json): comparable runs
+
 
 def decision(candidates: int = 1000, touches: int = 30, repeats: int = 30, seed: int = 0) -> dict:
     """Median/p90 ``act()`` wall time (ms) with ``candidates`` rays after ``touches`` touches."""
-    env = gymnasium.make("TactilePose-v0")
+    env = gymnasium.make("TactilePose-v0", task=BENCH_TASK)
     out = {}
     for name in AGENT_NAMES:
-        agent = make_agent(name, env.unwrapped.object_mesh, np.random.default_rng(seed))
-        obs, _ = env.reset(seed=seed)
-        agent.reset(obs)
+        if name == "prior":  # decides nothing
+            continue
+        obs, info = env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        agent = make_agent(name, env.unwrapped.object_mesh, rng, task=info["task"])
+        agent.reset(obs, info)
         for _ in range(touches):
             obs, *_ = env.step(agent.act())
             agent.observe(obs)
@@ -58,7 +63,7 @@ def paper_table(workers: int = 2, seed: int = 0) -> dict:
         workers=workers,
         backend="process",
         videos=0,
-        settings=RolloutSettings(touches=30, candidates=500),
+        settings=RolloutSettings(task=BENCH_TASK, touches=30, candidates=500),
     )
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()

@@ -43,7 +43,7 @@ def _played_agent(env, touches: int, seed: int, **kwargs):
 
 def mi_scaling(touches: int = 15, repeats: int = 15, seed: int = 0) -> dict:
     """Median ``act()`` ms over C x n_plan and ``observe()`` ms over K (module docstring)."""
-    env = gymnasium.make("TactilePose-v0")
+    env = gymnasium.make("TactilePose-v0", task="paper")  # as the committed figures
     agent, _ = _played_agent(env, touches, seed)
     decide = {}
     for n_plan in (16, 32, 64, 128):
@@ -72,7 +72,7 @@ def calibration(runs: int = 30, touches: int = 20, workers: int = 2, seed: int =
     criteria = ("mi", "mi_random", "kl", "random")
     config = BatchConfig(
         criteria=criteria, runs=runs, seed=seed, workers=workers, backend="process", videos=0,
-        settings=RolloutSettings(touches=touches, candidates=500),
+        settings=RolloutSettings(task="paper", touches=touches, candidates=500),
     )  # fmt: skip
     with tempfile.TemporaryDirectory() as out:
         result = run_batch(config, out, report=False)

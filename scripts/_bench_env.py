@@ -31,7 +31,7 @@ def bench_touches(n_touches: int = 2000, seed: int = 0) -> dict:
     """Touches per second on the bunny and where the contacts lie relative to its true surface."""
     import trimesh
 
-    env = gymnasium.make("TactilePose-v0").unwrapped
+    env = gymnasium.make("TactilePose-v0", task="paper").unwrapped  # as the committed figures
     rng = np.random.default_rng(seed)
     _, info = env.reset(seed=seed)
     T = pose_to_matrix(info["object_pose"])
@@ -70,7 +70,9 @@ def bench_touches(n_touches: int = 2000, seed: int = 0) -> dict:
 
 def bench_frames(n_frames: int = 120, width: int = 640, height: int = 480) -> dict:
     """Offscreen frames per second at ``width`` x ``height`` with the overlays shown."""
-    env = gymnasium.make("TactilePose-v0", render_mode="rgb_array", width=width, height=height)
+    env = gymnasium.make(
+        "TactilePose-v0", task="paper", render_mode="rgb_array", width=width, height=height
+    )
     env = env.unwrapped
     _, info = env.reset(seed=0)
     T = pose_to_matrix(info["object_pose"])

@@ -2,7 +2,6 @@
 
 import copy
 import importlib.util
-import inspect
 import pathlib
 import pickle
 import sys
@@ -239,13 +238,9 @@ STEPS = 15
 
 
 def _agent(mesh, obs, info, seed):
-    """The ``mi`` agent started on this episode (told the env's task where the env gives one)."""
-    task = {"task": info["task"]} if "task" in info else {}
-    agent = make_agent("mi", mesh, np.random.default_rng(seed), **task)
-    if "info" in inspect.signature(agent.reset).parameters:
-        agent.reset(obs, info)
-    else:
-        agent.reset(obs)
+    """The ``mi`` agent, told the env's task, started on this episode."""
+    agent = make_agent("mi", mesh, np.random.default_rng(seed), task=info["task"])
+    agent.reset(obs, info)
     return agent
 
 

@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from agents import AGENT_NAMES
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 
 pytestmark = pytest.mark.slow
@@ -40,7 +42,7 @@ def test_decision_and_mi_scaling_run_every_agent_and_setting():
     import _bench_belief
 
     r = _bench_agents.decision(candidates=20, touches=4, repeats=2)
-    assert r["candidates"] == 20 and len(r["agents"]) == 9
+    assert r["candidates"] == 20 and set(r["agents"]) == set(AGENT_NAMES) - {"prior"}
     assert all(a["median_ms"] > 0 for a in r["agents"].values())
     s = _bench_belief.mi_scaling(touches=3, repeats=1)
     assert len(s["decide_median_ms"]) == 16 and set(s["update_median_ms"]) == {

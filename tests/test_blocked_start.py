@@ -18,7 +18,7 @@ NEAR_SURFACE = [
 
 @pytest.fixture(scope="module")
 def env():
-    e = gymnasium.make("TactilePose-v0")
+    e = gymnasium.make("TactilePose-v0", task="paper")  # NEAR_SURFACE is about the origin
     yield e
     e.close()
 
@@ -101,6 +101,6 @@ def test_blocked_starts_are_deterministic(env):
     actions = np.vstack([interior_actions(mesh, T, 4, rng), aimed_rays(mesh, T, 2, rng)])
     first = rollout(env, 9, actions)
     assert_same(first, rollout(env, 9, actions))
-    fresh = gymnasium.make("TactilePose-v0")
+    fresh = gymnasium.make("TactilePose-v0", task="paper")
     assert_same(first, rollout(fresh, 9, actions))
     fresh.close()

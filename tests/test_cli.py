@@ -102,7 +102,8 @@ def test_rollouts_cli_several_objects_and_the_paper_preset(tmp_path):
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = (out / "summary.md").read_text()
-    assert "## block (2 paired runs x 4 touches)" in summary and "## bracket" in summary
+    assert "## block (2 paired runs x 4 touches; success metric ADD" in summary
+    assert "## bracket" in summary
     for name in ("block", "bracket"):
         cfg = json.loads((out / name / "config.json").read_text())
         assert cfg["settings"]["object"] == name and cfg["settings"]["preset"] == "paper"

@@ -97,7 +97,11 @@ def test_make_vec(mode):
     try:
         obs, info = vec.reset(seed=[3, 4])
         assert obs["point"].shape == (2, 3) and info["object_pose"].shape == (2, 7)
-        actions = np.array([[0.3, 0.01, 0.02, -1.0, 0.0, 0.0], [0.3, 0.0, 0.0, 1.0, 0.0, 0.0]])
+        assert list(info["task"]["name"]) == ["standard", "standard"]  # the nested dict, stacked
+        at = info["object_pose"][:, :3]  # aimed at the truth (0) and away from it (1)
+        towards = np.r_[at[0] + [0.3, 0.01, 0.02], -1.0, 0.0, 0.0]
+        away = np.r_[at[1] + [0.3, 0.0, 0.0], 1.0, 0.0, 0.0]
+        actions = np.array([towards, away])
         obs, reward, terminated, truncated, info = vec.step(actions)
         assert list(obs["contact"]) == [1, 0] and not terminated.any() and not truncated.any()
         # true_point only with a contact: Gymnasium masks the env without one.

@@ -94,8 +94,9 @@ def test_wheel_installs_and_env_runs_from_another_directory(tmp_path):
         assert envs.__file__.startswith(%r), envs.__file__
         env = gymnasium.make("TactilePose-v0")
         obs, info = env.reset(seed=0)
+        at = info["object_pose"][:3]  # aimed at the truth
         obs, reward, terminated, truncated, info = env.step(
-            np.array([0.3, 0.0, 0.0, -1.0, 0.0, 0.0]))
+            np.array([at[0] + 0.3, at[1], at[2], -1.0, 0.0, 0.0]))
         assert obs["contact"] == 1, obs
         print("ok", env.unwrapped.object_mesh.extents.max())
         """

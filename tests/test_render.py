@@ -20,7 +20,10 @@ RAY = np.array([0.25, 0.02, 0.03, -1.0, 0.0, 0.0])
 
 @pytest.fixture(scope="module")
 def env():
-    e = gymnasium.make("TactilePose-v0", render_mode="rgb_array", width=320, height=240)
+    """The paper task: the truth upright at the origin, where RAY and the overlays are placed."""
+    e = gymnasium.make(
+        "TactilePose-v0", task="paper", render_mode="rgb_array", width=320, height=240
+    )
     e.reset(seed=0)
     yield e.unwrapped
     e.close()
@@ -112,24 +115,28 @@ def test_headless_env_does_not_render():
     e.close()
 
 
+@pytest.mark.parametrize("task", ["paper", "standard"])
 @pytest.mark.parametrize("name", ["bunny", "bracket"])
-def test_cameras_frame_the_object(name):
-    """The object spans ~40-80 % of the frame width (it used to be ~25 %) and stays in frame."""
+def test_cameras_frame_the_object(name, task):
+    """The object spans ~40-80 % of the frame width (it used to be ~25 %) and stays in frame,
+    upright at the origin (paper); anywhere in any orientation the cameras follow it and it
+    spans 30-85 % (framed over all rotations, so some orientations are narrower)."""
     e = gymnasium.make(
-        "TactilePose-v0", object=name, render_mode="rgb_array", width=320, height=240
+        "TactilePose-v0", object=name, task=task, render_mode="rgb_array", width=320, height=240
     )
     env = e.unwrapped
     body = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
-    for seed in range(3):  # three yaws
-        env.reset(seed=seed)
+    low, high = (0.4, 0.8) if task == "paper" else (0.3, 0.85)
+    for seed in range(3):  # three yaws, or three poses
+        _, info = env.reset(seed=seed)
         with_object = env.render().astype(int)
         env.model.body_pos[body] = (0.0, 0.0, 50.0)  # out of sight: the empty scene
         empty = env.render().astype(int)
-        env.model.body_pos[body] = 0.0
+        env.model.body_pos[body] = info["object_pose"][:3]
         mask = np.abs(with_object - empty).sum(axis=-1) > 30
         cols, rows = np.flatnonzero(mask.any(axis=0)), np.flatnonzero(mask.any(axis=1))
         width = (cols.max() - cols.min() + 1) / mask.shape[1]
-        assert 0.4 <= width <= 0.8, (seed, width)
+        assert low <= width <= high, (seed, width)
         assert cols.min() > 0 and cols.max() < 319 and rows.min() > 0 and rows.max() < 239
     e.close()
 

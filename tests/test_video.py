@@ -44,7 +44,7 @@ def test_render_episode_writes_moving_frames(gl, tmp_path):
     runner = EpisodeRunner(RolloutSettings(touches=touches, candidates=60))
     rows = runner.run(EpisodeSpec("kl", 0, run_seed(0, 0)))
     runner.close()
-    printed = re.search(r"final ADI (\d+\.\d) mm", proc.stdout)  # rounded to 0.1 mm
+    printed = re.search(r"ADI (\d+\.\d) mm", proc.stdout)  # rounded to 0.1 mm
     assert printed, proc.stdout  # another process: compared within the rounding, not as text
     assert abs(float(printed.group(1)) - 1000 * rows[-1]["adi_m"]) <= 0.05 + 1e-6, proc.stdout
 

@@ -30,6 +30,7 @@ from scipy.spatial import cKDTree
 from envs.actions import WORKSPACE_HALF
 from envs.tactile_pose_env import TactilePoseEnv
 from tiqf import TIQF
+from tiqf.quaternion import pose_to_matrix
 
 OBJECTS = ("bunny", "bottle", "block", "bracket")
 CONTACT_TOL = 5e-3  # m: contacts within 3.8 mm of the surface (measured) + sample spacing
@@ -37,6 +38,11 @@ VALID_ACTIONS = ("random", "aimed", "near_surface", "huge_direction", "tiny_dire
 INVALID_ACTIONS = ("bad_shape", "non_finite", "zero_direction", "outside", "bad_dtype")
 TIQF_KINDS = ("plausible", "degenerate", "far", "non_finite", "non_real", "bad_shape", "lookahead")
 AIMS = ("outward", "sideways", "inward")
+
+
+def _rotation(env: TactilePoseEnv) -> np.ndarray:
+    """(3, 3) true rotation R_world_object of ``env``'s episode."""
+    return pose_to_matrix(env._pose)[:3, :3]
 
 
 class Unexpected(AssertionError):
@@ -57,7 +63,7 @@ class Target:
         self.filter = TIQF(self.surface[::4], np.eye(4), noise_std=0.005)
 
     def to_world(self, p: np.ndarray) -> np.ndarray:
-        return p @ self.env._rot.T + self.env._pose[:3]
+        return p @ _rotation(self.env).T + self.env._pose[:3]
 
 
 def near_surface_action(target: Target, index: int, offset: float, aim: str, rng) -> np.ndarray:
@@ -66,7 +72,7 @@ def near_surface_action(target: Target, index: int, offset: float, aim: str, rng
     side = np.cross(n, rng.normal(size=3))
     direction = {"outward": n, "inward": -n, "sideways": side / np.linalg.norm(side)}[aim]
     origin = target.to_world(p + offset * n)
-    return np.concatenate([origin, direction @ target.env._rot.T])
+    return np.concatenate([origin, direction @ _rotation(target.env).T])
 
 
 def _direction(rng, low: float, high: float) -> np.ndarray:
@@ -133,7 +139,7 @@ def check_action(target: Target, action, valid: bool) -> str:
         raise Unexpected(f"action {action!r}: reward {reward} is not -sim_time <= 0")
     if not obs["contact"]:
         return "miss"
-    local = (info["true_point"] - env._pose[:3]) @ env._rot  # object frame
+    local = (info["true_point"] - env._pose[:3]) @ _rotation(env)  # object frame
     gap = float(target.tree.query(local)[0])
     if gap > CONTACT_TOL:
         raise Unexpected(f"action {action!r}: contact {gap * 1e3:.1f} mm off the surface")
