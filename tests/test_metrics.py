@@ -9,7 +9,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 from tiqf import metrics
-from tiqf.quaternion import to_matrix
+from tiqf.quaternion import pose_to_matrix, to_matrix
 
 
 def transform(R=None, t=(0.0, 0.0, 0.0)):
@@ -93,6 +93,82 @@ def test_rotation_error_known_angle_and_sign():
         )
 
 
+def _turn(axis, deg):
+    half = np.deg2rad(deg) / 2
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    return to_matrix(np.r_[np.cos(half), np.sin(half) * axis])
+
+
+def test_rotation_error_sym_without_symmetry_is_the_plain_error():
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        T_gt = transform(random_rotation(rng), rng.normal(size=3))
+        T_est = T_gt @ random_offset(rng, max_deg=170.0, max_translation=0.01)
+        plain = metrics.rotation_error_deg(T_gt, T_est)
+        assert metrics.rotation_error_sym_deg(T_gt, T_est) == plain
+        empty = np.zeros((0, 3, 3))
+        np.testing.assert_allclose(
+            metrics.rotation_error_sym_deg(T_gt, T_est, rotations=empty),
+            plain,
+            rtol=1e-12,
+            atol=1e-12,
+        )
+
+
+def test_rotation_error_sym_discrete_group():
+    """A box's half-turns: a pose turned by one of them has error 0; else the nearest one."""
+    half_turns = np.stack([_turn(a, 180.0) for a in np.eye(3)])
+    rng = np.random.default_rng(5)
+    T_gt = transform(random_rotation(rng), (0.1, 0.0, 0.2))
+    for g in half_turns:
+        T_est = transform(T_gt[:3, :3] @ g, T_gt[:3, 3])
+        assert metrics.rotation_error_deg(T_gt, T_est) == pytest.approx(180.0)
+        assert metrics.rotation_error_sym_deg(T_gt, T_est, rotations=half_turns) < 1e-6
+        off = transform(T_gt[:3, :3] @ g @ _turn([1.0, 1.0, 0.0], 7.0), T_gt[:3, 3])
+        np.testing.assert_allclose(
+            metrics.rotation_error_sym_deg(T_gt, off, rotations=half_turns), 7.0, rtol=1e-9
+        )
+
+
+def test_rotation_error_sym_is_sign_blind():
+    """Poses from q and -q are one rotation; so are group elements from q and -q."""
+    q = np.array([0.3, -0.5, 0.1, 0.8])
+    pose = np.r_[0.0, 0.1, 0.0, q]
+    flipped = np.r_[0.0, 0.1, 0.0, -q]
+    T_gt = transform(_turn([0.0, 1.0, 1.0], 25.0))
+    quarter = np.array([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)])
+    for G in (to_matrix(quarter)[None], to_matrix(-quarter)[None]):
+        values = [
+            metrics.rotation_error_sym_deg(T_gt, pose_to_matrix(p), rotations=G)
+            for p in (pose, flipped)
+        ]
+        np.testing.assert_allclose(values, values[0], rtol=1e-12)
+    a = [
+        metrics.rotation_error_sym_deg(T_gt, pose_to_matrix(p), axis=[0, 0, 1])
+        for p in (pose, flipped)
+    ]
+    assert a[0] == pytest.approx(a[1], rel=1e-12)
+
+
+def test_rotation_error_sym_continuous_axis_and_flip():
+    rng = np.random.default_rng(6)
+    T_gt = transform(random_rotation(rng))
+    spin = transform(T_gt[:3, :3] @ _turn([0, 0, 1], 133.0))  # a turn about the bottle's axis
+    assert metrics.rotation_error_deg(T_gt, spin) == pytest.approx(133.0)
+    assert metrics.rotation_error_sym_deg(T_gt, spin, axis=[0, 0, 2]) < 1e-6
+    tilt = transform(T_gt[:3, :3] @ _turn([0, 0, 1], 60.0) @ _turn([1, 0, 0], 20.0))
+    np.testing.assert_allclose(metrics.rotation_error_sym_deg(T_gt, tilt, axis=[0, 0, 1]), 20.0)
+    upside_down = transform(T_gt[:3, :3] @ _turn([1, 0, 0], 180.0))  # a bottle on its neck
+    np.testing.assert_allclose(
+        metrics.rotation_error_sym_deg(T_gt, upside_down, axis=[0, 0, 1]), 180.0
+    )
+    assert metrics.rotation_error_sym_deg(T_gt, upside_down, axis=[0, 0, 1], flip=True) < 1e-6
+    near_flip = transform(T_gt[:3, :3] @ _turn([1, 0, 0], 170.0))
+    np.testing.assert_allclose(
+        metrics.rotation_error_sym_deg(T_gt, near_flip, axis=[0, 0, 1], flip=True), 10.0
+    )
+
+
 def test_diameter():
     pts = bunny_points(3000, seed=7)
     diameter = metrics.object_diameter(pts)
@@ -119,6 +195,24 @@ def test_diameter():
         ),
         (lambda: metrics.translation_error(np.eye(4), np.zeros((4, 4))), "last row"),
         (lambda: metrics.pose_errors(np.eye(4), 2 * np.eye(4), np.zeros((5, 3))), "last row"),
+        (lambda: metrics.rotation_error_sym_deg(np.eye(4), np.eye(4), axis=[0, 0]), "(3,)"),
+        (lambda: metrics.rotation_error_sym_deg(np.eye(4), np.eye(4), axis=[0, 0, 0]), "nonzero"),
+        (lambda: metrics.rotation_error_sym_deg(np.eye(4), np.eye(4), flip=True), "axis"),
+        (lambda: metrics.rotation_error_sym_deg(np.eye(4), np.eye(4), [0, 0, 1], 1), "flip=1"),
+        (
+            lambda: metrics.rotation_error_sym_deg(
+                np.eye(4), np.eye(4), axis=[0, 0, 1], rotations=np.eye(3)[None]
+            ),
+            "not both",
+        ),
+        (lambda: metrics.rotation_error_sym_deg(np.eye(4), np.eye(4), rotations=np.eye(3)), "(G,"),
+        (
+            lambda: metrics.rotation_error_sym_deg(
+                np.eye(4), np.eye(4), rotations=2 * np.eye(3)[None]
+            ),
+            "rotation matrices",
+        ),
+        (lambda: metrics.rotation_error_sym_deg(np.eye(3), np.eye(4)), "(3, 3)"),
         (
             lambda: metrics.pose_errors(
                 np.eye(4), np.eye(4), np.zeros((5, 3)), cKDTree(np.ones((4, 3)))

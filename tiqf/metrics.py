@@ -4,6 +4,7 @@
 under the two poses, with known correspondences (ADD) or to the closest point (ADI / ADD-S, for
 objects with indistinguishable views). ``object_diameter`` gives the scale of a success threshold
 (the report counts ADI < 1 cm and ADI < 10 % of the diameter from its own ADI columns).
+``rotation_error_sym_deg`` takes the rotation error modulo an object's symmetry (object frame).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 from scipy.spatial.distance import pdist
 
-from tiqf.quaternion import angle_between, check_transform, from_matrix
+from tiqf.quaternion import angle_between, check_rotation, check_transform, from_matrix
 from tiqf.validation import check_points
 
 
@@ -84,6 +85,45 @@ def rotation_error_deg(T_gt, T_est) -> float:
     T_gt = check_transform(T_gt, "T_gt")
     T_est = check_transform(T_est, "T_est")
     return float(np.degrees(angle_between(from_matrix(T_est[:3, :3]), from_matrix(T_gt[:3, :3]))))
+
+
+def rotation_error_sym_deg(T_gt, T_est, axis=None, flip=False, rotations=None) -> float:
+    """Rotation error (deg, in [0, 180]) modulo the object's rotation symmetry.
+
+    Args:
+        T_gt, T_est: 4x4 transforms T_world_object (truth, estimate).
+        axis: (3,) continuous symmetry about ``axis`` (object frame, any nonzero length):
+            θ = angle between R_gt a and R_est a (= the smallest rotation error over all turns
+            about a); with ``flip`` (also a 180° turn about an axis ⊥ a) min(θ, 180° - θ).
+        rotations: (G, 3, 3) object-frame rotations g of a finite group, identity implied:
+            min over g in {I} ∪ G of the angle of R_gtᵀ R_est g.
+        Neither: :func:`rotation_error_deg`.
+    Raises ValueError for both ``axis`` and ``rotations``, ``flip`` without an axis or not a
+    bool, a zero, non-finite or wrongly shaped axis, or rotations not of shape (G, 3, 3).
+    """
+    T_gt = check_transform(T_gt, "T_gt")
+    T_est = check_transform(T_est, "T_est")
+    if not isinstance(flip, (bool, np.bool_)):
+        raise ValueError(f"flip={flip!r}: expected True or False")
+    if axis is not None and rotations is not None:
+        raise ValueError("give axis (continuous symmetry) or rotations (discrete), not both")
+    if flip and axis is None:
+        raise ValueError("flip=True needs the axis of a continuous symmetry")
+    if axis is not None:
+        a = np.asarray(axis, dtype=np.float64)
+        if a.shape != (3,) or not np.all(np.isfinite(a)) or not np.linalg.norm(a) > 0.0:
+            raise ValueError(f"axis must be a finite nonzero (3,) direction, got {axis!r}")
+        u, v = T_gt[:3, :3] @ a, T_est[:3, :3] @ a  # R_gt a, R_est a
+        theta = float(np.degrees(np.arctan2(np.linalg.norm(np.cross(u, v)), u @ v)))
+        return min(theta, 180.0 - theta) if flip else theta
+    if rotations is None:
+        return rotation_error_deg(T_gt, T_est)
+    G = check_rotation(rotations, "rotations")
+    if G.ndim != 3:
+        raise ValueError(f"rotations must have shape (G, 3, 3), got shape {G.shape}")
+    turned = T_est[:3, :3] @ np.concatenate([np.eye(3)[None], G])  # R_est g, g in {I} ∪ G
+    angles = angle_between(from_matrix(turned), from_matrix(T_gt[:3, :3]))
+    return float(np.degrees(angles.min()))
 
 
 def translation_error(T_gt, T_est) -> float:
