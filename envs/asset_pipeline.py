@@ -13,7 +13,9 @@ Pipeline, every step deterministic for a given input and ``seed``:
 5. convex-decompose the reference with CoACD (MuJoCo collides meshes as convex hulls),
    measure how far probe-like contacts on the hulls lie from the reference
    (``envs.asset_stats``), and write ``reference.obj``, ``visual.obj``, ``collision_NNN.obj``,
-   their MJCF model ``object.xml`` (``envs.object_mjcf``) and ``meta.json``.
+   their MJCF model ``object.xml`` (``envs.object_mjcf``) and ``meta.json``;
+6. record the rotation symmetry of the reference surface in ``meta["symmetry"]``: detected
+   (``envs.symmetry.detect_symmetry``) unless the caller declares one.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from envs.actions import WORKSPACE_HALF
 from envs.asset_stats import diameter, surface_distance_stats
 from envs.mesh_io import load_mesh
 from envs.object_mjcf import MJCF_FILE, object_mjcf
+from envs.symmetry import check_symmetry, detect_symmetry
 
 logger = logging.getLogger(__name__)
 
@@ -225,6 +228,7 @@ def build_object_assets(
     progress: Callable[[str], None] | None = None,
     source_label: str | None = None,
     licence: str | None = None,
+    symmetry: dict | None = None,
 ) -> pathlib.Path:
     """Build ``out_dir/name/`` (reference.obj, visual.obj, collision_NNN.obj, object.xml,
     meta.json).
@@ -242,6 +246,8 @@ def build_object_assets(
         source_label: how ``meta.json`` names the source (``source.path``; default: the file
             path, the pymeshfix bunny's name or ``<trimesh.Trimesh>``).
         licence: the source's licence, recorded as ``source.licence`` when given.
+        symmetry: the object's symmetry (``envs.symmetry``; ``"source": "declared"`` unless
+            it names one); None detects it from the reference surface.
     Returns:
         the asset directory ``out_dir/name``.
     Raises:
@@ -250,6 +256,7 @@ def build_object_assets(
     """
     if not name or name != pathlib.Path(name).name or name.startswith("."):
         raise ValueError(f"name={name!r}: expected a plain directory name like 'bunny'")
+    declared = None if symmetry is None else check_symmetry(_declared(symmetry))
     step = progress or (lambda _stage: None)
     step("load")
     mesh, label, sha, licence = _load_source(source, licence)
@@ -268,12 +275,20 @@ def build_object_assets(
         closed, scale, reference, visual, hulls, stats = _shapes(mesh, params, step, name)
     except ValueError as err:
         raise ValueError(f"{label}: {err}") from err
+    step("symmetry")
+    sym = detect_symmetry(reference) if declared is None else declared
     step("write")
     source_meta = {"path": label, "sha256": sha, "faces": len(mesh.faces), "repaired": not closed}
     source_meta |= {} if licence is None else {"licence": licence}
     meta = _meta(name, source_meta, scale, reference, visual, hulls, stats, params)
+    meta["symmetry"] = sym
     out = pathlib.Path(out_dir).expanduser().resolve() / name
     return _write(out, meta, reference, visual, hulls)
+
+
+def _declared(symmetry) -> object:
+    """``symmetry`` with ``"source": "declared"`` unless it names a source (else as given)."""
+    return {"source": "declared"} | symmetry if isinstance(symmetry, dict) else symmetry
 
 
 def _load_source(source, licence: str | None) -> tuple[trimesh.Trimesh, str, str | None, object]:

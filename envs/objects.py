@@ -14,6 +14,8 @@ An asset directory (written by :func:`envs.asset_pipeline.build_object_assets`) 
 
 from __future__ import annotations
 
+import copy
+import functools
 import hashlib
 import json
 import os
@@ -28,6 +30,7 @@ from assets import ASSETS_DIR
 from envs.asset_pipeline import PIPELINE_VERSION, build_object_assets
 from envs.mesh_io import MESH_SUFFIXES, load_mesh
 from envs.object_mjcf import MJCF_FILE
+from envs.symmetry import check_symmetry, detect_symmetry
 
 META_FILE = "meta.json"
 
@@ -43,7 +46,7 @@ class ObjectAsset:
         visual_mesh_path: decimated OBJ for rendering.
         collision_mesh_paths: convex hull OBJs (CoACD parts) for MuJoCo collision.
         meta: contents of ``meta.json`` (hull_count, scale_factor, diameter (m), extents (m),
-            bounds (m), source, params, surface_distance stats (m), ...).
+            bounds (m), source, params, surface_distance stats (m), symmetry, ...).
         mjcf_path: the asset's ``object.xml``; None (a directory written before the pipeline
             wrote one, or an asset made by hand): the scene writes the same model from the
             mesh paths (``envs.object_mjcf.object_mjcf``).
@@ -61,6 +64,19 @@ class ObjectAsset:
     def diameter(self) -> float:
         """Largest distance between two points of the object (m)."""
         return float(self.meta["diameter"])
+
+    @property
+    def symmetry(self) -> dict:
+        """The object's rotation symmetry (a dict of ``envs.symmetry``, a fresh copy):
+        ``meta["symmetry"]``; a ``meta.json`` written before the pipeline recorded it gets
+        ``detect_symmetry(reference_mesh)`` (``"source": "detected"``, computed once)."""
+        return copy.deepcopy(self._symmetry)
+
+    @functools.cached_property
+    def _symmetry(self) -> dict:
+        if "symmetry" in self.meta:
+            return check_symmetry(self.meta["symmetry"])
+        return detect_symmetry(self.reference_mesh)
 
 
 def bundled_objects() -> list[str]:
@@ -97,6 +113,11 @@ def load_asset_dir(directory: str | os.PathLike) -> ObjectAsset:
             raise ValueError(f"object asset {str(directory)!r}: missing {path.name}; {expected}")
     if not collision_paths:
         raise ValueError(f"object asset {str(directory)!r}: lists no collision hulls; {expected}")
+    if "symmetry" in meta:
+        try:
+            check_symmetry(meta["symmetry"])
+        except ValueError as err:
+            raise ValueError(f"object asset {str(directory)!r}: {META_FILE}: {err}") from err
     reference = load_mesh(reference_path)
     if not reference.is_watertight:
         raise ValueError(f"reference mesh {str(reference_path)!r} is not watertight; {expected}")

@@ -4,6 +4,7 @@
     scripts/build_assets.py my_part.stl --name part     # -> ~/.cache/tactilepose/objects/part/
     scripts/build_assets.py scan.ply --name cup --size 0.12 --out /tmp/objects
     scripts/build_assets.py bunny --out assets          # regenerate the bundled bunny (make assets)
+    scripts/build_assets.py can.stl --symmetry continuous:z+flip   # declare, don't detect
 
 The assets go to ``<--out>/<name>/``; ``--out`` defaults to the user cache the env already
 builds mesh files into (``$XDG_CACHE_HOME/tactilepose/objects``, ``~/.cache`` by default), never
@@ -11,7 +12,9 @@ into the source tree or an installed package: the bundled ``assets/`` is written
 (``--out assets``). Pass the printed directory to the env, e.g.
 ``gymnasium.make("TactilePose-v0", object="~/.cache/tactilepose/objects/part")`` (names alone
 find only the bundled objects). Unset options take the defaults of
-``envs.asset_pipeline.build_object_assets``.
+``envs.asset_pipeline.build_object_assets``. ``--symmetry`` declares the object's rotation
+symmetry (``none``, ``auto`` = detect (the default), ``continuous:AXIS[+flip]``,
+``discrete:GEN[;GEN...]``; see ``envs.symmetry.symmetry_from_arg``).
 """
 
 from __future__ import annotations
@@ -27,8 +30,9 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 
 from envs import asset_pipeline
 from envs.objects import cache_dir
+from envs.symmetry import describe_symmetry, symmetry_from_arg
 
-STAGES = ("load", "repair", "normalize", "decimate", "coacd", "stats", "write")
+STAGES = ("load", "repair", "normalize", "decimate", "coacd", "stats", "symmetry", "write")
 OPTIONS = {  # flag: (build_object_assets keyword, type, help)
     "--size": ("target_size", float, "longest bounding-box side, m (default: keep the metres)"),
     "--visual-faces": ("visual_faces", int, "faces of the visual mesh"),
@@ -56,7 +60,17 @@ def main(argv: list[str] | None = None) -> None:
     )
     for flag, (_, kind, text) in OPTIONS.items():
         parser.add_argument(flag, type=kind, help=text)
+    parser.add_argument(
+        "--symmetry",
+        default="auto",
+        help="the object's rotation symmetry: none, auto (detect; default), continuous:x|y|z"
+        "|ax,ay,az[+flip], discrete:GEN[;GEN...] with GEN = AXIS@DEG or w,x,y,z",
+    )
     args = parser.parse_args(argv)
+    try:
+        symmetry = symmetry_from_arg(args.symmetry)
+    except ValueError as err:
+        parser.error(str(err))
     out_dir = cache_dir() if args.out is None else args.out.expanduser()
     params = {
         key: getattr(args, flag[2:].replace("-", "_")) for flag, (key, _, _) in OPTIONS.items()
@@ -77,7 +91,7 @@ def main(argv: list[str] | None = None) -> None:
 
         try:
             out = asset_pipeline.build_object_assets(
-                source, name, out_dir, progress=progress, **params
+                source, name, out_dir, progress=progress, symmetry=symmetry, **params
             )
         except ValueError as err:
             parser.error(str(err))
@@ -87,7 +101,8 @@ def main(argv: list[str] | None = None) -> None:
     tqdm.write(
         f"{out}: {meta['hull_count']} hulls, extents {[round(x, 4) for x in meta['extents']]} m; "
         f"contacts to reference surface: median {d['median'] * 1e3:.3f}, p90 {d['p90'] * 1e3:.3f}"
-        f", max {d['max'] * 1e3:.3f} mm; {time.perf_counter() - t0:.1f} s\n"
+        f", max {d['max'] * 1e3:.3f} mm; symmetry {describe_symmetry(meta['symmetry'])} "
+        f"({meta['symmetry'].get('source', 'declared')}); {time.perf_counter() - t0:.1f} s\n"
         f"use it with gymnasium.make('TactilePose-v0', object={str(out)!r})"
     )
 

@@ -76,6 +76,9 @@ def test_pipeline_writes_convex_hulls_and_watertight_reference(torus_dir):
     np.testing.assert_allclose(asset.reference_mesh.center_mass, 0.0, atol=1e-5)
     np.testing.assert_allclose(asset.reference_mesh.extents, _torus().extents, rtol=1e-3)
     assert meta["diameter"] == pytest.approx(0.13, rel=1e-2)
+    ring = {"kind": "continuous", "axis": [0.0, 0.0, 1.0], "flip": True}  # 24 facets: close enough
+    assert meta["symmetry"] == ring | {"source": "detected", "tol": 0.005}
+    assert asset.symmetry == meta["symmetry"]
     model = _compile_in_mujoco(asset)
     assert model.nmesh == 1 + meta["hull_count"]
 
@@ -199,12 +202,17 @@ def test_repair_closes_an_open_mesh(tmp_path):
     assert not load_mesh(path).is_watertight  # load_mesh itself does not repair
 
 
-def test_cli_reports_a_bad_mesh_by_path(tmp_path, capsys):
+def _cli():
     spec = importlib.util.spec_from_file_location(
         "build_assets", pathlib.Path(__file__).parents[1] / "scripts" / "build_assets.py"
     )
     cli = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(cli)
+    return cli
+
+
+def test_cli_reports_a_bad_mesh_by_path(tmp_path, capsys):
+    cli = _cli()
     with pytest.raises(SystemExit) as exit_info:
         cli.main([str(tmp_path / "missing.ply"), "--out", str(tmp_path)])
     assert exit_info.value.code == 2
@@ -212,19 +220,30 @@ def test_cli_reports_a_bad_mesh_by_path(tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
+def test_bad_symmetry_is_refused_before_building(torus_file, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        _cli().main([str(torus_file), "--out", str(tmp_path), "--symmetry", "continuous:q"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "continuous:q" in err[-1] and "expected none, auto" in err[-1]
+    assert not any(tmp_path.iterdir())
+    with pytest.raises(ValueError, match="kind='round'"):
+        build_object_assets(torus_file, "torus", tmp_path, symmetry={"kind": "round"})
+    assert not any(tmp_path.iterdir())
+
+
 def test_cli_writes_into_the_user_cache_by_default(torus_file, tmp_path, monkeypatch, capsys):
     """Without --out the assets go to $XDG_CACHE_HOME/tactilepose/objects/<name>, not assets/."""
-    spec = importlib.util.spec_from_file_location(
-        "build_assets", pathlib.Path(__file__).parents[1] / "scripts" / "build_assets.py"
-    )
-    cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cli)
+    cli = _cli()
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     bundled = sorted(p.name for p in ASSETS_DIR.iterdir())
-    cli.main([str(torus_file), "--name", "ring", "--seed", "0"])
+    cli.main([str(torus_file), "--name", "ring", "--seed", "0", "--symmetry", "none"])
     out = tmp_path / "cache" / "tactilepose" / "objects" / "ring"
     assert (out / "meta.json").is_file()
+    declared = {"kind": "none", "source": "declared"}  # not the detected continuous one
+    assert json.loads((out / "meta.json").read_text())["symmetry"] == declared
     assert sorted(p.name for p in ASSETS_DIR.iterdir()) == bundled  # source tree untouched
     printed = capsys.readouterr().out
-    assert f"object={str(out)!r}" in printed  # how to use it: the printed asset directory
+    assert f"object={str(out)!r}" in printed
+    assert "symmetry none (declared)" in printed  # how to use it: the printed asset directory
     assert resolve_object(out).name == "ring"
