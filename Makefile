@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test test-fast fuzz objects paper lint format bench assets readme clean
+.PHONY: demo test test-fast fuzz objects tasks paper lint format bench assets readme clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -18,7 +18,13 @@ demo: $(STAMP)
 
 objects: $(STAMP)
 	$(BIN)/python scripts/rollouts.py --object bunny,bottle,block,bracket --runs 30 --touches 20 \
-		--videos 0 --seed 0 --out docs/objects30 --overwrite
+		--task standard --videos 0 --seed 0 --out docs/objects30 --overwrite
+
+# The wider tasks (fewer runs and agents): what global localization must still raise.
+tasks: $(STAMP)
+	for t in wide global; do $(BIN)/python scripts/rollouts.py --task $$t \
+		--criteria prior,kl,random,mi,mi_random --object bunny,bottle,block,bracket --runs 20 \
+		--touches 20 --videos 0 --seed 0 --out docs/tasks20/$$t --overwrite || exit 1; done
 
 paper: $(STAMP)
 	$(BIN)/python scripts/rollouts.py --criteria kl,renyi,fisher,bhattacharyya,wasserstein,eig,random \

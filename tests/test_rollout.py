@@ -161,3 +161,21 @@ def test_provenance(tmp_path):
     versions = package_versions(("numpy", "surely-not-installed-xyz"))
     assert versions == {"numpy": np.__version__, "surely-not-installed-xyz": None}
     assert git_revision(tmp_path) == {"revision": None, "dirty": None}  # not a checkout
+
+
+def test_rotation_error_is_taken_modulo_the_objects_symmetry():
+    """The bottle is symmetric about its axis: its rows' rotation error is the angle between the
+    true and the estimated axis, never more than the plain error (here: the prior agent)."""
+    from tiqf.metrics import rotation_error_deg
+    from tiqf.quaternion import pose_to_matrix
+
+    runner = EpisodeRunner(RolloutSettings(object="bottle", touches=2, candidates=20))
+    spec = EpisodeSpec("prior", 0, run_seed(0, 0))
+    rows = runner.run(spec)
+    obs, info = runner.env.reset(seed=spec.seed)
+    runner.close()
+    T_gt, T_prior = (pose_to_matrix(p) for p in (info["object_pose"], obs["prior_pose"]))
+    z_gt, z_prior = T_gt[:3, 2], T_prior[:3, 2]  # the bottle's axis (object z) in the world
+    axis_angle = np.degrees(np.arccos(np.clip(z_gt @ z_prior, -1.0, 1.0)))
+    assert rows[-1]["rot_err_deg"] == pytest.approx(axis_angle, abs=1e-6)
+    assert rows[-1]["rot_err_deg"] <= rotation_error_deg(T_gt, T_prior) + 1e-9

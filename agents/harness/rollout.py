@@ -45,7 +45,8 @@ CSV_COLUMNS = (
     "icp_adi_m",
     "rot_nees",
 )
-"""Columns of ``results.csv``, in order: the design's columns, the ICP baseline extras, then
+"""Columns of ``results.csv``, in order: the design's columns (``rot_err_deg`` taken modulo the
+object's declared symmetry, ``meta.json``; ADD and ADI both kept), the ICP baseline extras, then
 ``rot_nees``, the normalized estimation error squared eᵀ P⁻¹ e of the rotation (e the body-frame
 rotation vector log(R̂ᵀ R), P the agent's covariance of it; 3 on average when consistent)."""
 
@@ -232,12 +233,14 @@ class EpisodeRunner:
         import gymnasium
 
         import envs  # noqa: F401  (registers TactilePose-v0)
+        from envs.symmetry import symmetry_args
 
         self.settings = settings
         self.env = gymnasium.make("TactilePose-v0", **settings.env_kwargs(render))
         self.mesh = self.env.unwrapped.object_mesh
         self.metric_points = metric_points(self.mesh, settings.n_metric_points)
         self._metric_tree = cKDTree(self.metric_points)  # ADI queries, built once
+        self._symmetry_args = symmetry_args(self.env.unwrapped.asset.symmetry)
         # ICP starts when TIQF does: at contact n_random_touches + 1 (>= 3 points for Procrustes).
         self.icp = IcpEstimator(self.mesh, min_points=max(3, settings.n_random_touches + 1))
         self._agents: dict = {}
@@ -259,7 +262,8 @@ class EpisodeRunner:
     def errors(
         self, T_gt: np.ndarray, T_est: np.ndarray, add: bool = True
     ) -> tuple[float, float, float, float]:
-        """(position m, rotation deg, ADD m, ADI m) of ``T_est`` against ``T_gt`` (4x4 each).
+        """(position m, rotation deg modulo the object's symmetry, ADD m, ADI m) of ``T_est``
+        against ``T_gt`` (4x4 each).
 
         ``add=False`` skips ADD (NaN in its place). The last few answers are kept: a touch that
         misses leaves both estimates where they were, so their errors are looked up, not redone.
@@ -269,6 +273,9 @@ class EpisodeRunner:
         if key in self._errors:
             return self._errors[key]
         value = metrics.pose_errors(T_gt, T_est, self.metric_points, self._metric_tree, add)
+        if self._symmetry_args:  # the rotation error modulo the object's symmetry
+            rot = metrics.rotation_error_sym_deg(T_gt, T_est, **self._symmetry_args)
+            value = (value[0], rot, value[2], value[3])
         if len(self._errors) >= 4:  # the agent's and the ICP estimate, this touch and the last
             del self._errors[next(iter(self._errors))]
         self._errors[key] = value
