@@ -1,4 +1,4 @@
-"""Episode videos: the probe driving along each chosen ray, contacts accumulating, pose ghosts, ADI.
+"""Episode videos: the probe driving along each chosen ray, contacts accumulating, pose ghosts, ADD.
 
 :func:`record_episode` plays one episode (:meth:`agents.harness.rollout.EpisodeRunner.run` with
 hooks) on a runner whose env renders (``render_mode="rgb_array"``) and writes an H.264 mp4
@@ -7,7 +7,7 @@ hooks) on a runner whose env renders (``render_mode="rgb_array"``) and writes an
 each touch the updated scene is held for ``hold_s``. The overlay (``env.unwrapped.set_overlay``)
 shows the chosen ray (blue), the contact points so far (black), the prior (blue ghost) and the
 current estimate (green ghost) over the true object (red, paper Fig. 1 colours). A text bar on every
-frame gives criterion, touch number and the current ADI.
+frame gives criterion, touch number and the current ADD and ADI.
 
 Render only in the main process of a program that never forks afterwards, or in children started
 with ``spawn`` (EGL + fork hangs); :mod:`agents.harness.batch` does the latter.
@@ -102,7 +102,7 @@ class _VideoHooks:
         self.annotate = Annotator(runner.settings.height)
         self.prior = np.eye(4)
         self.ray = ()
-        self.adi = float("nan")
+        self.adi = self.add = float("nan")
         self.frames = 0
 
     def frame(self, frame: np.ndarray) -> None:
@@ -113,7 +113,7 @@ class _VideoHooks:
     def _status(self, touch: int, note: str = "") -> None:
         self.annotate.text = (
             f"{self.spec.criterion}   run {self.spec.run}   touch {touch}/{self.touches}   "
-            f"ADI {1000 * self.adi:.1f} mm{note}"
+            f"ADD {1000 * self.add:.1f} mm   ADI {1000 * self.adi:.1f} mm{note}"
         )
 
     def _still(self, agent, n: int) -> None:
@@ -130,7 +130,7 @@ class _VideoHooks:
 
         self.prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         T_gt = pose_to_matrix(np.asarray(info["object_pose"], dtype=np.float64))
-        self.adi = self.runner.errors(T_gt, self.prior)[3]
+        _, _, self.add, self.adi = self.runner.errors(T_gt, self.prior)
         self._status(0, "   (prior)")
         self.ray = ()
         self._still(agent, 2 * self.hold)
@@ -144,7 +144,7 @@ class _VideoHooks:
         self._status(touch, "   probing...")
 
     def after_touch(self, touch: int, obs: dict, info: dict, agent, row: dict) -> None:
-        self.adi = row["adi_m"]
+        self.add, self.adi = row["add_m"], row["adi_m"]
         self._status(touch, "" if row["contact"] else "   (miss)")
         self._still(agent, self.hold if touch < self.touches else 3 * self.hold)
 
