@@ -27,7 +27,8 @@ tasks: $(STAMP)
 		--touches 20 --videos 0 --seed 0 --out docs/tasks20/$$t --overwrite || exit 1; done
 
 paper: $(STAMP)
-	$(BIN)/python scripts/rollouts.py --criteria kl,renyi,fisher,bhattacharyya,wasserstein,eig,random \
+	$(BIN)/python scripts/rollouts.py \
+		--criteria prior,kl,renyi,fisher,bhattacharyya,wasserstein,eig,random \
 		--preset paper --task paper --runs 30 --touches 20 --videos 0 --seed 0 --out docs/paper30 --overwrite
 
 test: $(STAMP)

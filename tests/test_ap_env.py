@@ -64,6 +64,7 @@ def test_registration_and_spaces(env):
     plain.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("render_mode", [None, "rgb_array"])
 def test_check_env_is_clean(render_mode):
     """Gymnasium's checker, every warning an error, on the env itself and on make's wrappers
@@ -164,6 +165,7 @@ def test_loss_matches_tiqf_metrics_and_ignores_the_quaternion_sign_and_scale(env
     np.testing.assert_allclose(add.numpy(batch, truth), looped, rtol=1e-12)  # batched
 
 
+@pytest.mark.slow
 def test_symmetry_declaration_picks_the_metric(monkeypatch):
     assert symmetry_kind(types.SimpleNamespace(meta={})) == "none"  # undeclared
     for kind in ("none", "continuous", "discrete"):
@@ -295,6 +297,7 @@ def _sb3_example(monkeypatch):
     return module
 
 
+@pytest.mark.slow
 def test_sb3_example_wrappers_pass_gymnasiums_checker(monkeypatch):
     example = _sb3_example(monkeypatch)
     e = example.make_env(max_episode_steps=5)

@@ -20,6 +20,7 @@ def test_no_estimator_that_ignores_the_touches_scores_on_the_default_task(obj, s
     assert max(rates.values()) <= 0.03, rates
 
 
+@pytest.mark.slow
 def test_the_paper_protocol_keeps_its_shortcut():
     """The seed's protocol (truth upright at the origin) is kept for the reproduction only: there
     the origin-upright guess with the prior's yaw succeeds often (measured: 37.5 % by ADD on the

@@ -115,6 +115,7 @@ def test_headless_env_does_not_render():
     e.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["paper", "standard"])
 @pytest.mark.parametrize("name", ["bunny", "bracket"])
 def test_cameras_frame_the_object(name, task):

@@ -63,6 +63,7 @@ def test_cube_has_the_24_rotations_also_when_tilted(tilted):
     _assert_group_maps_surface_onto_itself(cube, sym)
 
 
+@pytest.mark.slow
 def test_near_cube_and_square_prism_keep_only_their_own_turns():
     """5 % taller than wide: the square prism's 8 rotations, not the cube's 24."""
     prism = trimesh.creation.box([0.08, 0.08, 0.084])
@@ -89,6 +90,7 @@ def _tetrahedron() -> trimesh.Trimesh:
         ("tetrahedron", _tetrahedron(), 12),
     ],
 )
+@pytest.mark.slow
 def test_prisms_and_tetrahedron_have_their_dihedral_and_tetrahedral_groups(name, mesh, order):
     """n-fold turns about the axis, half-turns ⊥ it (found from vertices and facets: the
     principal axes in the plane are arbitrary), and the tetrahedron's 3-fold axes."""
@@ -116,6 +118,7 @@ def test_solids_of_revolution_are_continuous_about_z(name, mesh, flip):
     }, name
 
 
+@pytest.mark.slow
 def test_random_convex_blob_has_none_and_detection_is_deterministic():
     rng = np.random.default_rng(3)
     blob = _centred(trimesh.convex.convex_hull(rng.normal(size=(40, 3)) * 0.03))
@@ -158,6 +161,7 @@ def test_scanned_symmetric_shapes_pass_and_the_bunny_does_not():
         ("bottle", {"kind": "continuous", "axis": [0.0, 0.0, 1.0], "flip": False}),
     ],
 )
+@pytest.mark.slow
 def test_bundled_objects_declare_what_detection_finds(name, expected):
     asset = resolve_object(name)
     assert asset.meta["symmetry"] == expected | {"source": "detected", "tol": 0.005}
@@ -257,6 +261,7 @@ def test_symmetry_from_arg_refuses_bad_text(text, fragment):
         symmetry_from_arg(text)
 
 
+@pytest.mark.slow
 def test_symmetry_args_feed_the_metric():
     assert symmetry_args({"kind": "none"}) == {}
     args = symmetry_args({"kind": "continuous", "axis": [0, 0, 3], "flip": True})

@@ -23,6 +23,7 @@ import pathlib
 import sys
 
 import numpy as np
+import pytest
 from _bunny_points import bunny_points, touch_trial
 
 from tiqf import TIQF
@@ -120,6 +121,7 @@ def test_estimates_match_the_recorded_reference_within_blas_tolerance():
         )
 
 
+@pytest.mark.slow
 def test_the_same_sequences_twice_in_one_process_are_bit_identical():
     first, second = first_run(), run_sequences()
     for key in first:
