@@ -86,7 +86,11 @@ class BeliefAgent(Configured):
         self.mesh = object_mesh.copy()
         self.n_candidates = int(n_candidates)
         self.tiqf_wins = 0
-        self.sensor = SensorModel(noise_std=float(cfg.noise_std), tip_radius=float(cfg.tip_radius))
+        self.sensor = SensorModel(
+            noise_std=float(cfg.noise_std),
+            tip_radius=float(cfg.tip_radius),
+            normal_outlier=float(cfg.normal_outlier),
+        )
         self.caster = RayCaster(self.mesh)
         self.sampler = BoxRaySampler(self.mesh.bounds)
         self.belief = PoseBelief(
@@ -98,6 +102,7 @@ class BeliefAgent(Configured):
         model_points, _ = even_samples(self.mesh, cfg.n_model_points, 0)
         self.filter = TIQF(model_points, np.eye(4), noise_std=cfg.noise_std, restarts=0)
         self._estimate: np.ndarray | None = None
+        self._confidence = 0.0
         self._points = np.empty((0, 3))
         self._last_action: np.ndarray | None = None
         self.last_decision: dict | None = None
@@ -116,6 +121,7 @@ class BeliefAgent(Configured):
         prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.belief.reset(prior, self.rng)
         self._estimate = prior
+        self._confidence = self.belief.confidence(prior, self.config.confidence_radius)
         self._points = np.empty((0, 3))
         self._last_action = None
         self.last_decision = None
@@ -192,6 +198,7 @@ class BeliefAgent(Configured):
         if contact:
             self._points = np.vstack([self._points, point])
         self._estimate = self._refine()
+        self._confidence = self.belief.confidence(self._estimate, self.config.confidence_radius)
         self.last_update_ms = 1e3 * (time.perf_counter() - start)
 
     def _refine(self) -> np.ndarray:
@@ -214,6 +221,21 @@ class BeliefAgent(Configured):
         if self._estimate is None:
             raise ValueError("call reset(obs) before act(), observe() or estimate")
         return self._estimate.copy()
+
+    @property
+    def confidence(self) -> float:
+        """How sure the agent is, in [0, 1]: the belief's posterior mass of poses within
+        ``confidence_radius`` (ADD, m) of the estimate
+        (:meth:`agents.belief.PoseBelief.confidence`). ADD ignores symmetries: on a symmetric
+        object the mass spread along the symmetry makes it low even when the estimate is right
+        by ADD-S."""
+        return float(self._confidence)
+
+    @property
+    def converged(self) -> bool:
+        """``confidence >= converged_at``: the agent's own "I know the pose to about
+        ``confidence_radius``" (False before any touch)."""
+        return self._confidence >= self.config.converged_at
 
     @property
     def points(self) -> np.ndarray:

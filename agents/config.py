@@ -165,6 +165,11 @@ class BeliefAgentConfig(_Settings):
         hit_offset: sideways check of the candidate pool (m).
         aim: where the candidates aim: ``"belief"`` (its hypotheses) or ``"estimate"``.
         n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
+        normal_outlier: share of measured normals the belief's vMF term cannot explain
+            (:class:`agents.touch_model.SensorModel`).
+        confidence_radius: ADD radius (m) of the agent's ``confidence`` (posterior mass of
+            the poses that close to the estimate); converged_at: the confidence from which the
+            agent reports ``converged``.
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
     """
 
@@ -180,6 +185,9 @@ class BeliefAgentConfig(_Settings):
     hit_offset: float = 0.01
     aim: str = "belief"
     n_model_points: int = 20000
+    normal_outlier: float = 0.3
+    confidence_radius: float = 0.01
+    converged_at: float = 0.9
     belief_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -188,6 +196,12 @@ class BeliefAgentConfig(_Settings):
         )
         check_reals(self, ("noise_std", "tip_radius", "plan_sigma"), strict=True)
         check_reals(self, ("translation_range", "rotation_range_deg", "hit_offset"), strict=False)
+        check_reals(self, ("confidence_radius",), strict=True)
+        check_reals(self, ("normal_outlier", "converged_at"), strict=False)
+        for name in ("normal_outlier", "converged_at"):
+            value = getattr(self, name)
+            if value > 1.0:
+                raise _bad(name, value, "in [0, 1]")
         if self.estimator not in ("mean", "best"):
             raise _bad("estimator", self.estimator, "'mean' or 'best'")
         if self.aim not in ("belief", "estimate"):

@@ -128,3 +128,36 @@ def test_bad_arguments_raise(caster):
         SensorModel(miss_eps=0.0)
     with pytest.raises(ValueError, match="rotation_range"):
         PoseBelief(caster, SensorModel(), rotation_range=4.0)
+
+
+def _touch_truth(caster, truth, ray, rng):
+    d, _ = caster.cast_poses_travel(ray[None], truth[None])
+    hit = bool(np.isfinite(d[0, 0]))
+    p = ray[:3] + d[0, 0] * ray[3:] if hit else np.zeros(3)
+    return hit, p + rng.normal(0, 0.005, 3)
+
+
+def test_the_likelihood_cache_follows_resampling_and_moves(caster):
+    truth = offsets_to_poses(np.eye(4), np.array([[0.01, -0.01, 0.01, 0.3, 0.1, -0.2]]))[0]
+    b = PoseBelief(caster, SensorModel(), 150, translation_range=0.1, rotation_range=np.pi)
+    rng = np.random.default_rng(7)
+    b.reset(np.eye(4), rng)
+    rays = np.array([[0, 0, 0.5, 0, 0, -1.0], [0.5, 0.01, 0.02, -1, 0, 0], [0.01, 0.5, 0, 0, -1, 0],
+                     [-0.5, 0, 0.03, 1, 0, 0]])  # fmt: skip
+    for ray in rays:
+        hit, p = _touch_truth(caster, truth, ray, rng)
+        b.update(ray, hit, p, np.zeros(3), rng)
+    assert b.ll.shape == (150, 4) and b.resamples > 0 and max(b.stages) > 1  # tempered
+    np.testing.assert_allclose(b.ll, b._score(b.poses, np.arange(4)), atol=1e-9)
+    np.testing.assert_allclose(b.poses, offsets_to_poses(b.prior, b.theta), atol=1e-12)
+    assert 0.0 <= b.confidence(b.best()) <= 1.0
+    assert b.confidence(b.best(), radius=1.0) == pytest.approx(1.0)  # every pose within 1 m
+
+
+def test_new_options_are_checked(caster):
+    with pytest.raises(ValueError, match="temper_stages"):
+        PoseBelief(caster, SensorModel(), temper_stages=0)
+    with pytest.raises(ValueError, match="p_jump"):
+        PoseBelief(caster, SensorModel(), p_jump=1.5)
+    with pytest.raises(ValueError, match="normal_outlier"):
+        SensorModel(normal_outlier=1.0)

@@ -87,3 +87,14 @@ def test_mi_needs_fewer_touches_to_1cm_than_random_on_fixed_seeds():
         runner.close()
     assert reach["mi"].mean() < reach["random"].mean() - 2.0, reach
     assert np.sum(reach["mi"] <= reach["random"]) >= 5, reach
+
+
+def test_confidence_is_reported_and_checked(mi_agent):
+    mi_agent.reset(PRIOR, rng=np.random.default_rng(2))
+    assert 0.0 <= mi_agent.confidence <= 1.0 and not mi_agent.converged
+    action = mi_agent.act()
+    mi_agent.observe({"contact": 1, "point": action[:3] + 0.3 * action[3:], "normal": -action[3:]})
+    assert 0.0 <= mi_agent.confidence <= 1.0
+    assert mi_agent.converged == (mi_agent.confidence >= mi_agent.config.converged_at)
+    with pytest.raises(ValueError, match="converged_at"):
+        BeliefAgent(MESH, converged_at=1.5)

@@ -1,0 +1,179 @@
+"""The measurement model of a touch: what each pose hypothesis predicts, and how likely a touch is.
+
+* a contact at measured point p on ray a: p is the point where the probe's spherical tip (radius
+  r) first meets the surface of ``T_k`` along a, plus Gaussian noise σ per axis; the free space
+  along the ray before the contact is implied (a surface of ``T_k`` earlier on the ray predicts
+  an earlier contact, far from p). The measured normal enters as a robust von Mises–Fisher factor
+  (a mixture with a uniform density on the sphere: measured normals at edges and concave corners
+  can be almost perpendicular to the true surface normal);
+* a miss: the ray passed the object, so a hypothesis whose surface the ray crosses is down-weighted
+  by ε (not to 0: robustness to grazing rays and to the hull approximation of the true surface).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from agents.config import check_reals
+from agents.planner import RayCaster
+
+_MIN_COS = 0.2  # cos(incidence) floor of the tip model: r / cos θ stays <= 5 r at grazing rays
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorModel:
+    """What the belief assumes about a touch (SI units).
+
+    Attributes:
+        noise_std: contact point noise, std per axis (m).
+        tip_radius: radius of the probe's spherical tip (m).
+        model_std: extra std per axis for the model's own error (hull fit, MuJoCo contact, tip
+            model, the hypotheses' discreteness; m).
+        outlier: share ε of contacts that the model cannot explain (robust floor of the
+            likelihood: a uniform density of the surface distance over 0.5 m).
+        miss_eps: likelihood of a miss for a hypothesis whose surface the ray crosses.
+        normal_kappa: concentration κ of the vMF factor on the measured normal (0: unused).
+        normal_outlier: share η of measured normals that the vMF cannot explain: the normal
+            factor is (1 − η) vMF(m; n_k, κ) + η / (4π) (0: the plain vMF).
+
+    Defaults calibrated on the tuning seeds (base seed 100, 30 runs x 15 touches, `mi`): with
+    model_std 2 mm and κ = 10 the belief was overconfident (median rotation NEES at touch 15:
+    9.0 bunny, 16.2 block; 3 is consistent); 4 mm and κ = 5 give 3.8 and 5.3 at the same accuracy
+    (median ADI@15 4.1 / 4.6 mm vs 3.9 / 4.8 mm, touches to stay below 1 cm 3.6 / 2.9 vs 3.7 /
+    2.8).
+    """
+
+    noise_std: float = 0.005
+    tip_radius: float = 0.004
+    model_std: float = 0.004
+    outlier: float = 0.01
+    miss_eps: float = 0.02
+    normal_kappa: float = 5.0
+    normal_outlier: float = 0.3
+
+    def __post_init__(self) -> None:
+        check_reals(self, ("noise_std",), strict=True)  # m
+        check_reals(self, ("tip_radius", "model_std", "normal_kappa"), strict=False)
+        for name in ("outlier", "miss_eps"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and 0.0 < value < 1.0):
+                raise ValueError(f"{name} must be a probability in (0, 1), got {value!r}")
+        eta = self.normal_outlier
+        if not (np.isfinite(eta) and 0.0 <= eta < 1.0):
+            raise ValueError(f"normal_outlier must be a probability in [0, 1), got {eta!r}")
+
+    @property
+    def std(self) -> float:
+        """Std per axis (m) of a contact point about its prediction: sqrt(σ² + σ_model²)."""
+        return float(np.hypot(self.noise_std, self.model_std))
+
+
+def tip_travel(
+    caster: RayCaster, rays: np.ndarray, poses: np.ndarray, tip_radius: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Travel (K, C) m of the tip centre along each of C rays until it meets each of K poses,
+    and cos θ (K, C) of the incidence there (floored at 0.2); NaN where the ray misses the pose.
+
+    The tip centre moves along the ray; at a surface met at incidence θ (cos θ = −n·d) it stops
+    r / cos θ before the ray's hit (exact for a plane). One embree call
+    (:meth:`agents.planner.RayCaster.cast_poses_travel`).
+    """
+    distance, cos_inc = caster.cast_poses_travel(rays, poses)  # (K, C)
+    cos_inc = np.maximum(cos_inc, _MIN_COS)  # NaN stays NaN
+    return distance - tip_radius / cos_inc, cos_inc  # s − r / cos θ
+
+
+class Surface:
+    """Distance to the object's surface from dense samples with normals (object frame).
+
+    The distance of a point p to the surface is taken from its nearest sample q (normal n) as
+    max(|(p − q)·n|, |p − q| − g), g the median sample spacing: the distance to q's tangent
+    plane on smooth parts (no discretization floor, so 5000 samples do what 20 000 nearest-sample
+    distances did, at half the query time) and the distance to q past edges and corners.
+
+    Args:
+        mesh: the reference surface (m). n_points: samples (fixed seed 0: never the caller's rng).
+    """
+
+    def __init__(self, mesh, n_points: int = 5000) -> None:
+        from scipy.spatial import cKDTree
+
+        from agents.samples import even_samples
+
+        points, faces = even_samples(mesh, n_points, 0)
+        self.points = points  # (M, 3) m
+        self.normals = np.asarray(mesh.face_normals)[faces]  # (M, 3) outward unit normals
+        self.tree = cKDTree(self.points)
+        self.gap = float(np.median(self.tree.query(self.points[:2000], k=2)[0][:, 1]))  # g, m
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance (P,) m to the surface and the outward normal (P, 3) of the nearest sample,
+        for object-frame points (P, 3)."""
+        dist, index = self.tree.query(points)
+        n = self.normals[index]
+        plane = np.abs(np.einsum("ij,ij->i", points - self.points[index], n))  # |(p − q)·n|
+        return np.maximum(plane, dist - self.gap), n
+
+
+def touch_log_likelihood(
+    caster: RayCaster,
+    surface: Surface,
+    rays: np.ndarray,
+    contact: np.ndarray,
+    points: np.ndarray,
+    normals: np.ndarray,
+    poses: np.ndarray,
+    sensor: SensorModel,
+) -> np.ndarray:
+    """log p(touch_j | T_k) (K, N) of N touches for K poses (K, 4, 4), in one embree call.
+
+    Args:
+        rays: (N, 6) the touches' rays [origin world m, unit direction].
+        contact: (N,) bool. points, normals: (N, 3) measured contact points (world m) and
+            unit normals (ignored for misses; a zero normal skips the normal factor).
+
+    Contact at measured point p with measured normal m:
+    log[(1 − ε) N(δ_k; 0, s²) V_k F_k + ε U] with δ_k the distance of p from the
+    surface of T_k and n_k the normal there (nearest surface sample), V_k = (1 − η) vMF(m; n_k, κ)
+    + η / 4π the robust normal factor, s = ``sensor.std``, U a
+    uniform density over 0.5 m, and the free-space factor F_k = ``miss_eps`` where the probe
+    would have touched T_k more than 3 s + r earlier along the ray (the tip stops r / cos θ
+    before the ray's hit), else 1. The tip touches up to r off the ray, so a distance to the
+    surface, not to the ray's hit, is what a contact measures: at grazing rays the ray itself may
+    miss the true pose (15 % of the bunny's contacts from box-face rays; scoring them against the
+    ray's hit made wrong poses win). Miss: 0 where the ray misses T_k, log ``miss_eps`` where it
+    hits. Normalizing constants common to all k are kept, so values of different touches add up.
+    """
+    K = len(poses)
+    travel, _ = tip_travel(caster, rays, poses, sensor.tip_radius)  # (K, N), NaN: miss
+    out = np.where(np.isfinite(travel), np.log(sensor.miss_eps), 0.0)  # misses: ray crossed T_k
+    c = np.flatnonzero(contact)
+    if c.size == 0:
+        return out
+    p, m, ray = points[c], normals[c], rays[c]  # (n, 3), (n, 3), (n, 6)
+    s2 = sensor.std**2
+    R, t = poses[:, :3, :3], poses[:, :3, 3]
+    p_obj = (p[None] - t[:, None]) @ R  # (K, n, 3) Rᵀ(p − t), object frame
+    dist, n_obj = surface.nearest(p_obj.reshape(-1, 3))
+    dist, n_obj = dist.reshape(K, -1), n_obj.reshape(K, -1, 3)
+    log_n = -0.5 * dist**2 / s2 - 0.5 * np.log(2.0 * np.pi * s2)  # log N(δ_k; 0, s²)
+    kappa = sensor.normal_kappa
+    m_len = np.linalg.norm(m, axis=1)
+    use = np.isfinite(m_len) & (m_len > 0.0)
+    if kappa > 0.0 and use.any():
+        m_unit = np.where(use[:, None], m / np.where(use, m_len, 1.0)[:, None], 0.0)
+        m_obj = m_unit[None] @ R  # (K, n, 3) Rᵀ m
+        log_c = np.log(kappa / (2.0 * np.pi * (1.0 - np.exp(-2.0 * kappa))))  # vMF on S², shifted
+        log_v = log_c + kappa * (np.sum(n_obj * m_obj, axis=2) - 1.0)  # log vMF(m; n_k, κ)
+        if sensor.normal_outlier > 0.0:  # log[(1 − η) vMF + η / 4π]
+            eta = sensor.normal_outlier
+            log_v = np.logaddexp(np.log1p(-eta) + log_v, np.log(eta / (4.0 * np.pi)))
+        log_n = log_n + np.where(use[None], log_v, 0.0)
+    depth = np.einsum("ni,ni->n", p - ray[:, :3], ray[:, 3:]) - sensor.tip_radius  # tip travel
+    earlier = travel[:, c] < depth - 3.0 * sensor.std - sensor.tip_radius  # NaN compares False
+    log_n = log_n + np.where(earlier, np.log(sensor.miss_eps), 0.0)  # free space before p
+    log_u = np.log(sensor.outlier) - np.log(0.5)  # log ε U
+    out[:, c] = np.logaddexp(np.log1p(-sensor.outlier) + log_n, log_u)
+    return out
