@@ -4,6 +4,9 @@
 for several candidate counts C and planning-hypothesis counts n_plan; and the belief update
 (``observe``: reweighing, resampling and MH moves, TIQF refinement) over a 30-touch episode for
 several hypothesis counts K (median and p90 over its touches).
+``cost_vs_touch(...)`` plays 60-touch episodes of ``mi`` at the standard prior (±50 mm / ±30°)
+and a global one (±100 mm / ±180°) and reports update and decide times (mean and p90) per block
+of ten touches: the belief's likelihood cache keeps the update from growing with the episode.
 ``calibration(...)`` runs a paired batch (30 runs x 20 touches by default) and reports, per agent,
 the median and mean rotation NEES (``rot_nees`` of results.csv) at touches 10, 15 and 20: 3 is
 consistent, more is overconfident.
@@ -24,6 +27,7 @@ import numpy as np  # noqa: E402
 
 import envs  # noqa: E402,F401  (registers TactilePose-v0)
 from agents import make_agent  # noqa: E402
+from agents.config import EnvSettings, belief_agent_kwargs  # noqa: E402
 from agents.harness.batch import BatchConfig, run_batch  # noqa: E402
 from agents.harness.rollout import RolloutSettings  # noqa: E402
 
@@ -67,6 +71,47 @@ def mi_scaling(touches: int = 15, repeats: int = 15, seed: int = 0) -> dict:
     return {"after_touches": touches, "decide_median_ms": decide, "update_median_ms": update}
 
 
+COST_PRIORS = {"standard": (0.05, 30.0), "global": (0.1, 180.0)}
+"""Prior (translation m, rotation deg per Euler axis) of the settings ``cost_vs_touch`` times."""
+
+
+def cost_vs_touch(touches: int = 60, episodes: int = 3, seed: int = 0, block: int = 10) -> dict:
+    """``mi``'s update and decide ms (mean, p90) per block of ``block`` touches (module
+    docstring), over ``episodes`` bunny episodes of ``touches`` touches per prior."""
+    out = {}
+    for name, (trans, rot) in COST_PRIORS.items():
+        env = gymnasium.make(
+            "TactilePose-v0",
+            prior_translation_range=trans,
+            prior_rotation_range_deg=rot,
+            max_episode_steps=touches,
+        )
+        kwargs = belief_agent_kwargs(EnvSettings(0.005, 0.004, trans, rot))
+        update, decide = np.zeros((episodes, touches)), np.zeros((episodes, touches))
+        for e in range(episodes):
+            agent = make_agent(
+                "mi", env.unwrapped.object_mesh, np.random.default_rng(seed + e), **kwargs
+            )
+            obs, _ = env.reset(seed=seed + e)
+            agent.reset(obs)
+            for t in range(touches):
+                obs, *_ = env.step(agent.act())
+                agent.observe(obs)
+                update[e, t], decide[e, t] = agent.last_update_ms, agent.last_decide_ms
+        env.close()
+        rows = {}
+        for start in range(0, touches, block):
+            u, d = update[:, start : start + block], decide[:, start : start + block]
+            rows[f"touches_{start + 1}-{min(start + block, touches)}"] = {
+                "update_mean_ms": float(u.mean()),
+                "update_p90_ms": float(np.percentile(u, 90)),
+                "decide_mean_ms": float(d.mean()),
+                "decide_p90_ms": float(np.percentile(d, 90)),
+            }
+        out[name] = {"prior": [trans, rot], "episodes": episodes, "blocks": rows}
+    return out
+
+
 def calibration(runs: int = 30, touches: int = 20, workers: int = 2, seed: int = 0) -> dict:
     """Rotation NEES at touches 10/15/20 per agent over ``runs`` paired episodes (bunny)."""
     criteria = ("mi", "mi_random", "kl", "random")
@@ -94,6 +139,7 @@ def calibration(runs: int = 30, touches: int = 20, workers: int = 2, seed: int =
 
 def run() -> dict:
     start = time.perf_counter()
-    out = {"mi_scaling": mi_scaling(), "calibration": calibration()}
+    out = {"mi_scaling": mi_scaling(), "cost_vs_touch": cost_vs_touch()}
+    out["calibration"] = calibration()
     out["wall_s"] = time.perf_counter() - start
     return out

@@ -55,3 +55,15 @@ def test_soak_replays_bit_for_bit():
     assert r["rss_mb_after_warmup"] > 0 and r["contact_to_surface_max_m"] < 0.01
     with pytest.raises(ValueError, match="warmup"):
         _bench_soak.run(touches=300, warmup=300)
+
+
+def test_belief_cost_vs_touch_reports_each_block_and_prior():
+    import _bench_belief
+
+    r = _bench_belief.cost_vs_touch(touches=4, episodes=1, block=2)
+    assert set(r) == {"standard", "global"}
+    for prior in r.values():
+        assert set(prior["blocks"]) == {"touches_1-2", "touches_3-4"}
+        assert all(
+            b["update_mean_ms"] > 0 and b["decide_p90_ms"] > 0 for b in prior["blocks"].values()
+        )
