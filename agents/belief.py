@@ -66,10 +66,17 @@ class PoseBelief:
         temper_stages: at most this many temperatures per touch (1: no tempering).
         temper_ess: the conditional ESS share each tempering step keeps.
         always_steps: MH sweeps after every touch, resampled or not.
-        always_until: skip those sweeps once :meth:`confidence` of the best hypothesis reaches
-            this (None: never skip).
+        settled_at: the belief is *settled* while :meth:`confidence` of its best hypothesis
+            is at least this (None: never): then a resampling is followed by ``settled_steps``
+            sweeps instead of ``mh_steps``, and the sweeps after every touch propose mode jumps
+            only (mostly rejected on the newest touch, so cheap) — the moves' cost stops
+            growing with the episode once the pose is known.
+        settled_steps: MH sweeps after a resampling while settled.
         p_jump: probability of a mode-jump proposal per hypothesis and sweep (0: none).
         screen: the newest touches scored in the first stage of delayed acceptance.
+        move_budget: at most this many hypothesis × older-touch likelihoods per sweep: once
+            the episode has more than ``move_budget / K`` touches, a sweep proposes moves for
+            a random ``move_budget / n`` of the hypotheses only (None: all, always).
     """
 
     def __init__(
@@ -85,16 +92,20 @@ class PoseBelief:
         temper_stages: int = 5,
         temper_ess: float = 0.5,
         always_steps: int = 2,
-        always_until: float | None = None,
+        settled_at: float | None = 0.9,
+        settled_steps: int = 2,
         p_jump: float = 0.2,
         screen: int = 1,
+        move_budget: int | None = 8000,
     ) -> None:
         integers = {
             "n_hypotheses": (n_hypotheses, 2),
             "mh_steps": (mh_steps, 0),
             "temper_stages": (temper_stages, 1),
             "always_steps": (always_steps, 0),
+            "settled_steps": (settled_steps, 0),
             "screen": (screen, 1),
+            "move_budget": (1 if move_budget is None else move_budget, 1),
         }
         for name, (value, low) in integers.items():
             if not isinstance(value, int | np.integer) or value < low:
@@ -106,7 +117,7 @@ class PoseBelief:
             ("mh_scale", mh_scale, mh_scale > 0.0),
             ("temper_ess", temper_ess, 0.0 < temper_ess <= 1.0),
             ("p_jump", p_jump, 0.0 <= p_jump <= 1.0),
-            ("always_until", always_until, always_until is None or 0.0 < always_until <= 1.0),
+            ("settled_at", settled_at, settled_at is None or 0.0 < settled_at <= 1.0),
         ):
             if value is not None and not (np.isfinite(value) and ok):
                 raise ValueError(f"{name}={value!r} is out of range")
@@ -115,10 +126,12 @@ class PoseBelief:
         self.half = np.array([translation_range] * 3 + [rotation_range] * 3)  # (6,) box of θ
         self.ess_fraction, self.mh_steps, self.mh_scale = ess_fraction, int(mh_steps), mh_scale
         self.temper_stages, self.temper_ess = int(temper_stages), float(temper_ess)
-        self.always_steps, self.always_until = int(always_steps), always_until
+        self.always_steps, self.settled_at = int(always_steps), settled_at
+        self.settled_steps = int(settled_steps)
         self.flips = principal_flips(self.surface.points) if p_jump > 0.0 else None
         self.p_jump, self.screen = float(p_jump), int(screen)
-        self.add_points = self.surface.points[::20]  # (M/20, 3) for ADD between hypotheses
+        self.move_budget = move_budget
+        self.add_points = self.surface.points[::50]  # (M/50, 3) for ADD between hypotheses
         self.prior: np.ndarray | None = None
         self.resamples = 0
 
@@ -147,6 +160,7 @@ class PoseBelief:
         self.normals = np.vstack([self.normals, np.asarray(normal, float).reshape(1, 3)])
         n = len(self.rays)
         self.ll = np.hstack([self.ll, self._score(self.poses, np.array([n - 1]))])
+        settled = self._settled()  # before this touch
         phi, stages = 0.0, 0
         while phi < 1.0:
             stages += 1
@@ -155,12 +169,13 @@ class PoseBelief:
                 new = next_temperature(self.weights, self.ll[:, -1], phi, self.temper_ess)
             self.log_w = _normalize(self.log_w + (new - phi) * self.ll[:, -1])  # w · L^(φ' − φ)
             phi = new
+            settled = settled and phi == 1.0  # a touch that needs tempering unsettles
             if phi < 1.0 or self.ess < self.ess_fraction * self.K:
                 self._resample(rng)
-                self._move(self.mh_steps, phi, rng)
+                self._move(self.settled_steps if settled else self.mh_steps, phi, rng)
         self.stages.append(stages)
-        if self.always_steps and not self._confident():
-            self._move(self.always_steps, 1.0, rng)
+        if self.always_steps:
+            self._move(self.always_steps, 1.0, rng, jumps_only=settled)
 
     @property
     def weights(self) -> np.ndarray:
@@ -194,7 +209,7 @@ class PoseBelief:
         pose T_ref (4, 4), by the mean distance of surface samples (ADD, no symmetry)."""
         R, t = self.poses[:, :3, :3], self.poses[:, :3, 3]
         ref = self.add_points @ T_ref[:3, :3].T + T_ref[:3, 3]  # (M, 3) world
-        pts = np.einsum("kij,mj->kmi", R, self.add_points) + t[:, None]  # (K, M, 3)
+        pts = self.add_points[None] @ np.transpose(R, (0, 2, 1)) + t[:, None]  # (K, M, 3) R p + t
         add = np.linalg.norm(pts - ref[None], axis=2).mean(axis=1)  # (K,) m
         return float(self.weights @ (add < radius))
 
@@ -224,11 +239,11 @@ class PoseBelief:
             self.caster, self.surface, *args, self.normals[touches], poses, self.sensor
         )
 
-    def _confident(self) -> bool:
-        """Whether the belief's mass near its best hypothesis reaches ``always_until``."""
-        if self.always_until is None:
+    def _settled(self) -> bool:
+        """Whether the belief's mass near its best hypothesis reaches ``settled_at``."""
+        if self.settled_at is None or self.ll.shape[1] <= 1:
             return False
-        return self.confidence(self.best()) >= self.always_until
+        return self.confidence(self.best()) >= self.settled_at
 
     def _resample(self, rng: np.random.Generator) -> None:
         """Systematic resampling; the rows of the likelihood cache follow their hypotheses."""
@@ -237,17 +252,24 @@ class PoseBelief:
         self.log_w = np.full(self.K, -np.log(self.K))
         self.resamples += 1
 
-    def _move(self, steps: int, phi: float, rng: np.random.Generator) -> None:
+    def _move(self, steps: int, phi: float, rng: np.random.Generator, jumps_only=False) -> None:
         """``steps`` MH sweeps against the posterior with the newest touch at temperature φ;
-        the random walk's std is ``mh_scale`` times the hypotheses' weighted spread."""
+        the random walk's std is ``mh_scale`` times the hypotheses' weighted spread
+        (``jumps_only``: mode jumps only; nothing when the belief has none)."""
+        if jumps_only and self.flips is None:
+            return
         w = self.weights
         spread = np.sqrt(w @ (self.theta - w @ self.theta) ** 2)  # (6,) weighted std
         step = self.mh_scale * np.maximum(spread, 1e-3 * self.half)  # (6,) proposal std
         coef = np.ones(self.ll.shape[1])
         coef[-1] = phi  # π_φ: Π_{j<n} L_j · L_n^φ
+        older = self.ll.shape[1] - self.screen  # touches scored in stage 2
+        moved = None
+        if self.move_budget is not None and older > 0:
+            moved = int(np.clip(self.move_budget // older, 1, self.K))
         for _ in range(steps):
             self.theta, self.ll, accept = self.kernel.sweep(
-                self.theta, self.ll, coef, step, self._score, rng
+                self.theta, self.ll, coef, step, self._score, rng, jumps_only, moved
             )
             if accept.any():
                 self.poses[accept] = offsets_to_poses(self.prior, self.theta[accept])

@@ -100,6 +100,7 @@ class BeliefAgent(Configured):
             **cfg.belief_kwargs,
         )  # fmt: skip
         model_points, _ = even_samples(self.mesh, cfg.n_model_points, 0)
+        self._centroid = model_points.mean(axis=0)  # (3,) object frame, m
         self.filter = TIQF(model_points, np.eye(4), noise_std=cfg.noise_std, restarts=0)
         self._estimate: np.ndarray | None = None
         self._confidence = 0.0
@@ -132,6 +133,9 @@ class BeliefAgent(Configured):
         T = self.estimate
         start = time.perf_counter()
         rays, hit = self._candidates(T)
+        if self.choice == "mi" and self._searching():
+            extra = self._search_rays(self.n_candidates // 2)
+            rays, hit = np.vstack([rays, extra]), np.append(hit, np.ones(len(extra), bool))
         pool = np.flatnonzero(hit) if hit.any() else np.arange(len(rays))
         if self.choice == "mi":
             scores = np.full(len(rays), -np.inf)
@@ -163,8 +167,30 @@ class BeliefAgent(Configured):
         rays, o_obj, d_obj = self.sampler.sample_at(self.belief.poses[pick], self.rng)
         return rays, self.caster.robust_hits_object_frame(o_obj, d_obj, self.config.hit_offset, 0.3)
 
+    def _searching(self) -> bool:
+        """Whether the object is still to be found: ``search="hit"`` and no contact yet."""
+        return self.config.search == "hit" and not self.belief.contact.any()
+
+    def _search_rays(self, n: int) -> np.ndarray:
+        """(n, 6) rays along ±x, ±y, ±z (world) through the centroids of hypotheses drawn by
+        weight, from up to 0.25 m before them (inside the workspace, |x| <= 0.5 m): parallel rays
+        sweep disjoint tubes, so each miss rules out fresh mass."""
+        b = self.belief
+        pick = systematic(b.weights, n, self.rng)
+        centre = b.poses[pick, :3, :3] @ self._centroid + b.poses[pick, :3, 3]  # (n, 3) world
+        axis = self.rng.integers(6, size=n)
+        u = np.zeros((n, 3))
+        u[np.arange(n), axis % 3] = np.where(axis < 3, 1.0, -1.0)  # unit world axis
+        room = 0.5 - 1e-3 + np.sum(centre * u, axis=1)  # to the workspace's face behind
+        back = np.clip(room, 0.0, 0.25)  # metres from the origin to the centroid
+        origin = np.clip(centre - back[:, None] * u, -0.499, 0.499)  # inside the workspace
+        return np.hstack([origin, u])
+
     def information(self, rays: np.ndarray) -> np.ndarray:
-        """I(Z; K) (C,) nats of candidate rays (C, 6) over ``n_plan`` hypotheses drawn by weight."""
+        """I(Z; K) (C,) nats of candidate rays (C, 6) over ``n_plan`` hypotheses drawn by weight;
+        with ``search="hit"`` and no contact yet, the probability of a contact instead (a
+        wide prior: I(Z; K) then prefers rays that would tell apart the few hypotheses they hit
+        over rays likely to hit; measured, a small object went untouched for 20 touches)."""
         b = self.belief
         w = b.weights
         if b.K > self.config.n_plan:  # systematic draws by weight: equal weights, duplicates add up
@@ -176,6 +202,8 @@ class BeliefAgent(Configured):
         # The likelihood sees a contact's distance from each surface, i.e. a shift along the ray
         # times cos θ: compare predictions in that coordinate (mean cos θ of the ray's hits).
         hit = np.isfinite(travel)
+        if self.config.search == "hit" and not b.contact.any():
+            return w @ hit  # P(contact) (C,): until the object is found, find it
         cos_ray = np.where(hit, cos_inc, 0.0).sum(axis=0) / np.maximum(hit.sum(axis=0), 1)
         return touch_information(travel * cos_ray, w, self.config.plan_sigma * self.sensor.std)
 

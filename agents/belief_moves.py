@@ -109,12 +109,16 @@ class MoveKernel:
         self.torus = bool(np.all(half[3:] >= np.pi))  # the rotation box is the whole torus
         self.scored = 0  # hypothesis-touch likelihood evaluations (cost diagnostic)
 
-    def sweep(self, theta, ll, coef, step, score: ScoreFn, rng: np.random.Generator):
+    def sweep(self, theta, ll, coef, step, score: ScoreFn, rng, jumps_only=False, moved=None):
         """One sweep: returns θ (K, 6), the cache ll (K, n) and the accepted mask (K,).
 
         Args:
             theta: (K, 6) offsets. ll: (K, n) per-touch log-likelihoods of theta's poses.
             coef: (n,) the target's exponent per touch (1, the newest φ). step: (6,) RW std.
+            score: the per-touch likelihood (:data:`ScoreFn`). rng: the generator.
+            jumps_only: every proposal a mode jump (p_jump = 1 for this sweep).
+            moved: propose for this many hypotheses only, drawn uniformly without replacement
+                (None: all); the others stay (a kernel chosen independently of θ: exact).
         """
         K, n = ll.shape
         prop = theta + rng.standard_normal((K, 6)) * step  # random walk
@@ -122,10 +126,14 @@ class MoveKernel:
             prop[:, 3:] = _wrap(prop[:, 3:])
         log_q = np.zeros(K)  # log of the proposal's correction (jumps only)
         if self.flips is not None and self.p_jump > 0.0:
-            jump = rng.uniform(size=K) < self.p_jump
+            jump = rng.uniform(size=K) < (1.0 if jumps_only else self.p_jump)
             if jump.any():
                 prop[jump], log_q[jump] = self._jump(theta[jump], rng)
         inside = np.all(np.abs(prop) <= self.half * (1.0 + 1e-9), axis=1) & np.isfinite(log_q)
+        if moved is not None and moved < K:
+            active = np.zeros(K, dtype=bool)
+            active[rng.choice(K, size=moved, replace=False)] = True
+            inside &= active
         accept = np.zeros(K, dtype=bool)
         new_ll = ll.copy()
         if n == 0 or not inside.any():

@@ -98,3 +98,19 @@ def test_confidence_is_reported_and_checked(mi_agent):
     assert mi_agent.converged == (mi_agent.confidence >= mi_agent.config.converged_at)
     with pytest.raises(ValueError, match="converged_at"):
         BeliefAgent(MESH, converged_at=1.5)
+
+
+def test_until_the_first_contact_mi_searches_with_axis_rays_inside_the_workspace():
+    settings = {"translation_range": 0.1, "rotation_range_deg": 180.0, "n_hypotheses": 60}
+    agent = make_agent("mi", MESH, np.random.default_rng(3), n_candidates=40, **settings)
+    agent.reset({"prior_pose": np.array([0.45, -0.45, 0.0, 1.0, 0.0, 0.0, 0.0])})
+    assert agent._searching()
+    rays = agent._search_rays(200)
+    assert np.all(np.abs(rays[:, :3]) < 0.5)  # the env refuses origins outside
+    np.testing.assert_allclose(np.abs(rays[:, 3:]).sum(axis=1), 1.0)  # a world axis each
+    action = agent.act()
+    assert len(agent.last_decision["candidates"]) == 60  # 40 box rays + 20 search rays
+    agent.observe({"contact": 1, "point": action[:3] + 0.3 * action[3:], "normal": -action[3:]})
+    assert not agent._searching()
+    agent.act()
+    assert len(agent.last_decision["candidates"]) == 40

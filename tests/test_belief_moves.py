@@ -117,3 +117,15 @@ def test_next_temperature_keeps_the_conditional_ess():
         next_temperature(w, log_l, 1.0, 0.5)
     with pytest.raises(ValueError, match="target"):
         next_temperature(w, log_l, 0.0, 0.0)
+
+
+def test_a_sweep_with_a_budget_moves_only_that_many_hypotheses():
+    rng = np.random.default_rng(6)
+    half = np.array([0.05] * 3 + [0.1] * 3)
+    kernel = MoveKernel(PRIOR, half, None)
+    theta = rng.uniform(-half, half, (400, 6))
+    score = _gauss_score(PRIOR[:3, 3])
+    ll = score(offsets_to_poses(PRIOR, theta), np.arange(4))
+    new, _, accept = kernel.sweep(theta, ll, np.ones(4), np.full(6, 1e-4), score, rng, moved=50)
+    assert 0 < accept.sum() <= 50
+    np.testing.assert_array_equal(new[~accept], theta[~accept])
