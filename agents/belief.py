@@ -28,6 +28,7 @@ moves collapses onto a few poses (a feasibility prototype: success@15 65 % inste
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from agents.belief_moves import (
@@ -132,6 +133,7 @@ class PoseBelief:
         self.p_jump, self.screen = float(p_jump), int(screen)
         self.move_budget = move_budget
         self.add_points = self.surface.points[::50]  # (M/50, 3) for ADD between hypotheses
+        self._add_tree = cKDTree(self.add_points)  # ADD-S between hypotheses
         self.prior: np.ndarray | None = None
         self.resamples = 0
 
@@ -204,14 +206,20 @@ class PoseBelief:
         w = self.weights * near
         return offsets_to_poses(self.prior, (w @ self.theta / w.sum())[None])[0]
 
-    def confidence(self, T_ref: np.ndarray, radius: float = 0.01) -> float:
-        """Σ_k w_k [ADD(T_k, T_ref) < radius]: the posterior mass within ``radius`` (m) of the
-        pose T_ref (4, 4), by the mean distance of surface samples (ADD, no symmetry)."""
+    def confidence(self, T_ref: np.ndarray, radius: float = 0.01, symmetric=False) -> float:
+        """Σ_k w_k [D(T_k, T_ref) < radius]: the posterior mass within ``radius`` (m) of the
+        pose T_ref (4, 4), D the mean distance of surface samples: ADD, or with ``symmetric``
+        ADD-S (each sample's distance to the nearest sample of T_ref: a symmetric object's
+        poses along its symmetry count as the same)."""
         R, t = self.poses[:, :3, :3], self.poses[:, :3, 3]
-        ref = self.add_points @ T_ref[:3, :3].T + T_ref[:3, 3]  # (M, 3) world
         pts = self.add_points[None] @ np.transpose(R, (0, 2, 1)) + t[:, None]  # (K, M, 3) R p + t
-        add = np.linalg.norm(pts - ref[None], axis=2).mean(axis=1)  # (K,) m
-        return float(self.weights @ (add < radius))
+        if symmetric:
+            local = (pts - T_ref[:3, 3]) @ T_ref[:3, :3]  # (K, M, 3) in T_ref's object frame
+            dist = self._add_tree.query(local.reshape(-1, 3))[0].reshape(len(R), -1)
+        else:
+            ref = self.add_points @ T_ref[:3, :3].T + T_ref[:3, 3]  # (M, 3) world
+            dist = np.linalg.norm(pts - ref[None], axis=2)  # (K, M)
+        return float(self.weights @ (dist.mean(axis=1) < radius))
 
     def log_posterior(self, poses: np.ndarray) -> np.ndarray:
         """Σ over this episode's touches of log p(touch | T) for poses (P, 4, 4) -> (P,), −inf

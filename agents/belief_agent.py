@@ -122,7 +122,7 @@ class BeliefAgent(Configured):
         prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.belief.reset(prior, self.rng)
         self._estimate = prior
-        self._confidence = self.belief.confidence(prior, self.config.confidence_radius)
+        self._confidence = self._confidence_of(prior)
         self._points = np.empty((0, 3))
         self._last_action = None
         self.last_decision = None
@@ -226,7 +226,7 @@ class BeliefAgent(Configured):
         if contact:
             self._points = np.vstack([self._points, point])
         self._estimate = self._refine()
-        self._confidence = self.belief.confidence(self._estimate, self.config.confidence_radius)
+        self._confidence = self._confidence_of(self._estimate)
         self.last_update_ms = 1e3 * (time.perf_counter() - start)
 
     def _refine(self) -> np.ndarray:
@@ -253,11 +253,16 @@ class BeliefAgent(Configured):
     @property
     def confidence(self) -> float:
         """How sure the agent is, in [0, 1]: the belief's posterior mass of poses within
-        ``confidence_radius`` (ADD, m) of the estimate
+        ``confidence_radius`` (m) of the estimate by ``confidence_metric``
         (:meth:`agents.belief.PoseBelief.confidence`). ADD ignores symmetries: on a symmetric
         object the mass spread along the symmetry makes it low even when the estimate is right
-        by ADD-S."""
+        by ADD-S; ``confidence_metric="adi"`` counts such poses as the same."""
         return float(self._confidence)
+
+    def _confidence_of(self, T: np.ndarray) -> float:
+        """The belief's mass within ``confidence_radius`` of T (4, 4) by ``confidence_metric``."""
+        symmetric = self.config.confidence_metric == "adi"
+        return self.belief.confidence(T, self.config.confidence_radius, symmetric)
 
     @property
     def converged(self) -> bool:

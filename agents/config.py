@@ -171,7 +171,8 @@ class BeliefAgentConfig(_Settings):
             (:class:`agents.touch_model.SensorModel`).
         confidence_radius: ADD radius (m) of the agent's ``confidence`` (posterior mass of
             the poses that close to the estimate); converged_at: the confidence from which the
-            agent reports ``converged``.
+            agent reports ``converged``; confidence_metric: ``"add"``, or ``"adi"`` (ADD-S) for
+            symmetric objects.
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
     """
 
@@ -191,6 +192,7 @@ class BeliefAgentConfig(_Settings):
     normal_outlier: float = 0.3
     confidence_radius: float = 0.01
     converged_at: float = 0.9
+    confidence_metric: str = "add"
     belief_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -207,6 +209,8 @@ class BeliefAgentConfig(_Settings):
                 raise _bad(name, value, "in [0, 1]")
         if self.estimator not in ("mean", "best"):
             raise _bad("estimator", self.estimator, "'mean' or 'best'")
+        if self.confidence_metric not in ("add", "adi"):
+            raise _bad("confidence_metric", self.confidence_metric, "'add' or 'adi'")
         if self.search not in ("hit", "info"):
             raise _bad("search", self.search, "'hit' or 'info'")
         if self.aim not in ("belief", "estimate"):

@@ -152,6 +152,8 @@ def test_the_likelihood_cache_follows_resampling_and_moves(caster):
     np.testing.assert_allclose(b.poses, offsets_to_poses(b.prior, b.theta), atol=1e-12)
     assert 0.0 <= b.confidence(b.best()) <= 1.0
     assert b.confidence(b.best(), radius=1.0) == pytest.approx(1.0)  # every pose within 1 m
+    for r in (0.01, 0.03, 0.1):  # ADD-S <= ADD: at least as much mass within any radius
+        assert b.confidence(b.best(), r, symmetric=True) >= b.confidence(b.best(), r) - 1e-12
 
 
 def test_new_options_are_checked(caster):
