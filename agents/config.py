@@ -165,8 +165,8 @@ class BeliefAgentConfig(_Settings):
         hit_offset: sideways check of the candidate pool (m).
         aim: where the candidates aim: ``"belief"`` (its hypotheses) or ``"estimate"``.
         n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
-        search: ``"hit"`` (until the first contact, the ray most likely to touch) or ``"info"``
-            (I(Z; K) from the first touch).
+        search: ``"info"`` (I(Z; K) from the first touch) or ``"hit"`` (until the first
+            contact, the ray most likely to touch, among extra axis-parallel search rays).
         normal_outlier: share of measured normals the belief's vMF term cannot explain
             (:class:`agents.touch_model.SensorModel`).
         confidence_radius: ADD radius (m) of the agent's ``confidence`` (posterior mass of
@@ -188,7 +188,7 @@ class BeliefAgentConfig(_Settings):
     hit_offset: float = 0.01
     aim: str = "belief"
     n_model_points: int = 20000
-    search: str = "hit"
+    search: str = "info"
     normal_outlier: float = 0.3
     confidence_radius: float = 0.01
     converged_at: float = 0.9

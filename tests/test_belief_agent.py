@@ -102,6 +102,7 @@ def test_confidence_is_reported_and_checked(mi_agent):
 
 def test_until_the_first_contact_mi_searches_with_axis_rays_inside_the_workspace():
     settings = {"translation_range": 0.1, "rotation_range_deg": 180.0, "n_hypotheses": 60}
+    settings["search"] = "hit"
     agent = make_agent("mi", MESH, np.random.default_rng(3), n_candidates=40, **settings)
     agent.reset({"prior_pose": np.array([0.45, -0.45, 0.0, 1.0, 0.0, 0.0, 0.0])})
     assert agent._searching()
