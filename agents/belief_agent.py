@@ -21,6 +21,11 @@ Per episode (same protocol as :class:`agents.agent.TouchAgent`)::
   are known, TIQF (no restarts: the belief already chose the basin) re-registers all contacts
   from it, and the estimate is whichever of the two the posterior (touch likelihood within the
   prior's support) prefers.
+* How sure (:attr:`BeliefAgent.confidence`, :attr:`BeliefAgent.converged`): the belief's
+  posterior mass within ``confidence_radius`` (1 cm) of the estimate, by ADD (ADD-S with
+  ``confidence_metric="adi"``); ``converged`` once it reaches ``converged_at`` (0.9). A wrong
+  pose that every hypothesis agrees on still reads as converged: the rule flags a belief split
+  between modes or spread wider than the radius, not a wrong collapse.
 """
 
 from __future__ import annotations
