@@ -77,7 +77,8 @@ class PoseBelief:
         screen: the newest touches scored in the first stage of delayed acceptance.
         move_budget: at most this many hypothesis × older-touch likelihoods per sweep: once
             the episode has more than ``move_budget / K`` touches, a sweep proposes moves for
-            a random ``move_budget / n`` of the hypotheses only (None: all, always).
+            a random ``move_budget / n`` of the hypotheses only (None: all, always); half of
+            it while settled.
     """
 
     def __init__(
@@ -174,10 +175,11 @@ class PoseBelief:
             settled = settled and phi == 1.0  # a touch that needs tempering unsettles
             if phi < 1.0 or self.ess < self.ess_fraction * self.K:
                 self._resample(rng)
-                self._move(self.settled_steps if settled else self.mh_steps, phi, rng)
+                steps = self.settled_steps if settled else self.mh_steps
+                self._move(steps, phi, rng, settled=settled)
         self.stages.append(stages)
         if self.always_steps:
-            self._move(self.always_steps, 1.0, rng, jumps_only=settled)
+            self._move(self.always_steps, 1.0, rng, jumps_only=settled, settled=settled)
 
     @property
     def weights(self) -> np.ndarray:
@@ -260,10 +262,11 @@ class PoseBelief:
         self.log_w = np.full(self.K, -np.log(self.K))
         self.resamples += 1
 
-    def _move(self, steps: int, phi: float, rng: np.random.Generator, jumps_only=False) -> None:
+    def _move(self, steps, phi, rng, jumps_only=False, settled=False) -> None:
         """``steps`` MH sweeps against the posterior with the newest touch at temperature φ;
         the random walk's std is ``mh_scale`` times the hypotheses' weighted spread
-        (``jumps_only``: mode jumps only; nothing when the belief has none)."""
+        (``jumps_only``: mode jumps only, nothing when the belief has none; ``settled``: half
+        the move budget)."""
         if jumps_only and self.flips is None:
             return
         w = self.weights
@@ -274,7 +277,8 @@ class PoseBelief:
         older = self.ll.shape[1] - self.screen  # touches scored in stage 2
         moved = None
         if self.move_budget is not None and older > 0:
-            moved = int(np.clip(self.move_budget // older, 1, self.K))
+            budget = self.move_budget // 2 if settled else self.move_budget
+            moved = int(np.clip(budget // older, 1, self.K))
         for _ in range(steps):
             self.theta, self.ll, accept = self.kernel.sweep(
                 self.theta, self.ll, coef, step, self._score, rng, jumps_only, moved
