@@ -21,6 +21,11 @@ Per episode (same protocol as :class:`agents.agent.TouchAgent`)::
   are known, TIQF (no restarts: the belief already chose the basin) re-registers all contacts
   from it, and the estimate is whichever of the two the posterior (touch likelihood within the
   prior's support) prefers.
+* How sure (:attr:`BeliefAgent.confidence`, :attr:`BeliefAgent.converged`): the belief's
+  posterior mass within ``confidence_radius`` (1 cm) of the estimate, by ADD (ADD-S with
+  ``confidence_metric="adi"``); ``converged`` once it reaches ``converged_at`` (0.9). A wrong
+  pose that every hypothesis agrees on still reads as converged: the rule flags a belief split
+  between modes or spread wider than the radius, not a wrong collapse.
 """
 
 from __future__ import annotations
@@ -89,7 +94,11 @@ class BeliefAgent(Configured):
         self.mesh = object_mesh.copy()
         self.n_candidates = int(n_candidates)
         self.tiqf_wins = 0
-        self.sensor = SensorModel(noise_std=float(cfg.noise_std), tip_radius=float(cfg.tip_radius))
+        self.sensor = SensorModel(
+            noise_std=float(cfg.noise_std),
+            tip_radius=float(cfg.tip_radius),
+            normal_outlier=float(cfg.normal_outlier),
+        )
         self.caster = RayCaster(self.mesh)
         self.sampler = BoxRaySampler(self.mesh.bounds)
         self.belief = PoseBelief(
@@ -99,8 +108,10 @@ class BeliefAgent(Configured):
             **cfg.belief_kwargs,
         )  # fmt: skip
         model_points, _ = even_samples(self.mesh, cfg.n_model_points, 0)
+        self._centroid = model_points.mean(axis=0)  # (3,) object frame, m
         self.filter = TIQF(model_points, np.eye(4), noise_std=cfg.noise_std, restarts=0)
         self._estimate: np.ndarray | None = None
+        self._confidence = 0.0
         self._points = np.empty((0, 3))
         self._last_action: np.ndarray | None = None
         self.last_decision: dict | None = None
@@ -123,6 +134,7 @@ class BeliefAgent(Configured):
         prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.belief.reset(prior, self.rng)
         self._estimate = prior
+        self._confidence = self._confidence_of(prior)
         self._points = np.empty((0, 3))
         self._last_action = None
         self.last_decision = None
@@ -133,6 +145,9 @@ class BeliefAgent(Configured):
         T = self.estimate
         start = time.perf_counter()
         rays, hit = self._candidates(T)
+        if self.choice == "mi" and self._searching():
+            extra = self._search_rays(self.n_candidates // 2)
+            rays, hit = np.vstack([rays, extra]), np.append(hit, np.ones(len(extra), bool))
         pool = np.flatnonzero(hit) if hit.any() else np.arange(len(rays))
         if self.choice == "mi":
             scores = np.full(len(rays), -np.inf)
@@ -164,8 +179,30 @@ class BeliefAgent(Configured):
         rays, o_obj, d_obj = self.sampler.sample_at(self.belief.poses[pick], self.rng)
         return rays, self.caster.robust_hits_object_frame(o_obj, d_obj, self.config.hit_offset, 0.3)
 
+    def _searching(self) -> bool:
+        """Whether the object is still to be found: ``search="hit"`` and no contact yet."""
+        return self.config.search == "hit" and not self.belief.contact.any()
+
+    def _search_rays(self, n: int) -> np.ndarray:
+        """(n, 6) rays along ±x, ±y, ±z (world) through the centroids of hypotheses drawn by
+        weight, from up to 0.25 m before them (inside the workspace, |x| <= 0.5 m): parallel rays
+        sweep disjoint tubes, so each miss rules out fresh mass."""
+        b = self.belief
+        pick = systematic(b.weights, n, self.rng)
+        centre = b.poses[pick, :3, :3] @ self._centroid + b.poses[pick, :3, 3]  # (n, 3) world
+        axis = self.rng.integers(6, size=n)
+        u = np.zeros((n, 3))
+        u[np.arange(n), axis % 3] = np.where(axis < 3, 1.0, -1.0)  # unit world axis
+        room = 0.5 - 1e-3 + np.sum(centre * u, axis=1)  # to the workspace's face behind
+        back = np.clip(room, 0.0, 0.25)  # metres from the origin to the centroid
+        origin = np.clip(centre - back[:, None] * u, -0.499, 0.499)  # inside the workspace
+        return np.hstack([origin, u])
+
     def information(self, rays: np.ndarray) -> np.ndarray:
-        """I(Z; K) (C,) nats of candidate rays (C, 6) over ``n_plan`` hypotheses drawn by weight."""
+        """I(Z; K) (C,) nats of candidate rays (C, 6) over ``n_plan`` hypotheses drawn by weight;
+        with ``search="hit"`` and no contact yet, the probability of a contact instead (a
+        wide prior: I(Z; K) then prefers rays that would tell apart the few hypotheses they hit
+        over rays likely to hit; measured, a small object went untouched for 20 touches)."""
         b = self.belief
         w = b.weights
         if b.K > self.config.n_plan:  # systematic draws by weight: equal weights, duplicates add up
@@ -177,6 +214,8 @@ class BeliefAgent(Configured):
         # The likelihood sees a contact's distance from each surface, i.e. a shift along the ray
         # times cos θ: compare predictions in that coordinate (mean cos θ of the ray's hits).
         hit = np.isfinite(travel)
+        if self.config.search == "hit" and not b.contact.any():
+            return w @ hit  # P(contact) (C,): until the object is found, find it
         cos_ray = np.where(hit, cos_inc, 0.0).sum(axis=0) / np.maximum(hit.sum(axis=0), 1)
         return touch_information(travel * cos_ray, w, self.config.plan_sigma * self.sensor.std)
 
@@ -199,6 +238,7 @@ class BeliefAgent(Configured):
         if contact:
             self._points = np.vstack([self._points, point])
         self._estimate = self._refine()
+        self._confidence = self._confidence_of(self._estimate)
         self.last_update_ms = 1e3 * (time.perf_counter() - start)
 
     def _refine(self) -> np.ndarray:
@@ -221,6 +261,26 @@ class BeliefAgent(Configured):
         if self._estimate is None:
             raise ValueError("call reset(obs) before act(), observe() or estimate")
         return self._estimate.copy()
+
+    @property
+    def confidence(self) -> float:
+        """How sure the agent is, in [0, 1]: the belief's posterior mass of poses within
+        ``confidence_radius`` (m) of the estimate by ``confidence_metric``
+        (:meth:`agents.belief.PoseBelief.confidence`). ADD ignores symmetries: on a symmetric
+        object the mass spread along the symmetry makes it low even when the estimate is right
+        by ADD-S; ``confidence_metric="adi"`` counts such poses as the same."""
+        return float(self._confidence)
+
+    def _confidence_of(self, T: np.ndarray) -> float:
+        """The belief's mass within ``confidence_radius`` of T (4, 4) by ``confidence_metric``."""
+        symmetric = self.config.confidence_metric == "adi"
+        return self.belief.confidence(T, self.config.confidence_radius, symmetric)
+
+    @property
+    def converged(self) -> bool:
+        """``confidence >= converged_at``: the agent's own "I know the pose to about
+        ``confidence_radius``" (False before any touch)."""
+        return self._confidence >= self.config.converged_at
 
     @property
     def points(self) -> np.ndarray:

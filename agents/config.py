@@ -145,6 +145,14 @@ class BeliefAgentConfig(_Settings):
         hit_offset: sideways check of the candidate pool (m).
         aim: where the candidates aim: ``"belief"`` (its hypotheses) or ``"estimate"``.
         n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
+        search: ``"info"`` (I(Z; K) from the first touch) or ``"hit"`` (until the first
+            contact, the ray most likely to touch, among extra axis-parallel search rays).
+        normal_outlier: share of measured normals the belief's vMF term cannot explain
+            (:class:`agents.touch_model.SensorModel`).
+        confidence_radius: ADD radius (m) of the agent's ``confidence`` (posterior mass of
+            the poses that close to the estimate); converged_at: the confidence from which the
+            agent reports ``converged``; confidence_metric: ``"add"``, or ``"adi"`` (ADD-S) for
+            symmetric objects.
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
     """
 
@@ -160,6 +168,11 @@ class BeliefAgentConfig(_Settings):
     hit_offset: float = 0.01
     aim: str = "belief"
     n_model_points: int = 20000
+    search: str = "info"
+    normal_outlier: float = 0.3
+    confidence_radius: float = 0.01
+    converged_at: float = 0.9
+    confidence_metric: str = "add"
     belief_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -168,8 +181,18 @@ class BeliefAgentConfig(_Settings):
         )
         check_reals(self, ("noise_std", "tip_radius", "plan_sigma"), strict=True)
         check_reals(self, ("translation_range", "rotation_range_deg", "hit_offset"), strict=False)
+        check_reals(self, ("confidence_radius",), strict=True)
+        check_reals(self, ("normal_outlier", "converged_at"), strict=False)
+        for name in ("normal_outlier", "converged_at"):
+            value = getattr(self, name)
+            if value > 1.0:
+                raise bad_value(name, value, "in [0, 1]")
         if self.estimator not in ("mean", "best"):
             raise bad_value("estimator", self.estimator, "'mean' or 'best'")
+        if self.confidence_metric not in ("add", "adi"):
+            raise bad_value("confidence_metric", self.confidence_metric, "'add' or 'adi'")
+        if self.search not in ("hit", "info"):
+            raise bad_value("search", self.search, "'hit' or 'info'")
         if self.aim not in ("belief", "estimate"):
             raise bad_value("aim", self.aim, "'belief' or 'estimate'")
         if not isinstance(self.belief_kwargs, dict):

@@ -39,7 +39,10 @@ def test_harness_passes_env_settings_to_every_agent():
     assert s.env_kwargs()["prior_rotation_range_deg"] == 20.0
     assert s.env_kwargs()["tip_radius"] == 0.005
     mi = s.agent_kwargs("mi")
-    assert mi == {"n_candidates": s.candidates} | belief_agent_kwargs(Task.from_info(s.task_info()))
+    task = Task.from_info(s.task_info())
+    fields = {"n_candidates": s.candidates, "confidence_metric": "add"}
+    assert mi == fields | belief_agent_kwargs(task)
+    assert s.agent_kwargs("mi", symmetric=True)["confidence_metric"] == "adi"
     assert mi["rotation_range_deg"] == 20.0 and mi["tip_radius"] == 0.005
     assert s.agent_kwargs("kl")["hit_offset"] == 0.0
 

@@ -58,6 +58,7 @@ def synthetic_csv(
                             "icp_add_m": 2.0 * adi[k],
                             "icp_adi_m": 1.5 * adi[k],
                             "rot_nees": 3.0,
+                            "converged": float("nan") if c != "mi" else float(k > 5),
                         }
                     )
     return adi_all

@@ -82,9 +82,10 @@ def test_paired_runs_share_pose_prior_and_random_touches(runner):
     np.testing.assert_array_equal(np.array(kl.actions[:n]), np.array(rnd.actions[:n]))
     for k in range(n):
         a, b = rows["kl"][k], rows["random"][k]
-        assert {c: a[c] for c in CSV_COLUMNS[1:] if c not in TIMING} == {
-            c: b[c] for c in CSV_COLUMNS[1:] if c not in TIMING
-        }
+        np.testing.assert_equal(  # NaN (no converged flag) equals NaN here
+            {c: a[c] for c in CSV_COLUMNS[1:] if c not in TIMING},
+            {c: b[c] for c in CSV_COLUMNS[1:] if c not in TIMING},
+        )
     # another run is another episode
     other = Recorder()
     runner.run(EpisodeSpec("kl", 1, run_seed(7, 1)), other)
@@ -98,7 +99,7 @@ def test_episode_rows_and_determinism(runner):
     assert [r["touch"] for r in a] == list(range(1, TINY.touches + 1))
     assert all(tuple(r) == CSV_COLUMNS for r in a)
     strip = [{k: v for k, v in r.items() if k not in TIMING} for r in a]
-    assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in b]
+    np.testing.assert_equal(strip, [{k: v for k, v in r.items() if k not in TIMING} for r in b])
     for r in a:
         assert r["adi_m"] <= r["add_m"] + 1e-12  # ADD-S never exceeds ADD
         assert r["pos_err_m"] >= 0 and 0 <= r["rot_err_deg"] <= 180

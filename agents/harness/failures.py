@@ -4,8 +4,10 @@ A run *fails* when, at its last touch, the batch's success metric (ADD or ADI,
 :data:`agents.harness.results.SUCCESS_METRICS`) is not below 1 cm. Runs that did not reach the
 last touch (an interrupted batch) are neither successes nor failures here; their number is said.
 Each failure is one row: agent, run, seed, ADD (mm), ADI (mm), rotation error (deg, modulo the
-object's symmetry) and rotation NEES (eᵀ P⁻¹ e, 3 on average for a consistent estimate), worst
-first by the success metric, at most ``limit`` rows, then "... and N more".
+object's symmetry), rotation NEES (eᵀ P⁻¹ e, 3 on average for a consistent estimate) and
+whether the agent said it was sure (``converged``; "–" for agents that say nothing), worst first
+by the success metric, at most ``limit`` rows, then "... and N more"; the count line says how
+many failures the agents reported as certain.
 """
 
 from __future__ import annotations
@@ -49,7 +51,24 @@ def _row(res: Results, c: str, i: int) -> str:
     return (
         f"| {LABELS.get(c, c)} | {int(res.runs[i])} | {seed} | {_num(d['add_m'][i, -1], 1e3)} | "
         f"{_num(d['adi_m'][i, -1], 1e3)} | {_num(d['rot_err_deg'][i, -1])} | "
-        f"{_num(d['rot_nees'][i, -1])} |"
+        f"{_num(d['rot_nees'][i, -1])} | {_sure(d['converged'][i, -1])} |"
+    )
+
+
+def _sure(flag: float) -> str:
+    return "–" if not np.isfinite(flag) else ("yes" if flag > 0.5 else "no")
+
+
+def _flag_counts(res: Results, failed: list[tuple[str, int]]) -> str:
+    """ "Of the N failures of agents that say how sure they are, K said converged.", or ""."""
+    flags = [res.data[c]["converged"][i, -1] for c, i in failed]
+    told = [f for f in flags if np.isfinite(f)]
+    if not told:
+        return ""
+    sure = int(sum(f > 0.5 for f in told))
+    return (
+        f" Of the {len(told)} failures of agents that say how sure they are, {sure} said "
+        "converged (a wrong answer reported as certain) and the others said unsure."
     )
 
 
@@ -76,10 +95,10 @@ def failure_lines(
         return lines + ["none", ""]
     per_agent = {c: sum(1 for f in failed if f[0] == c) for c in res.criteria}
     counts = ", ".join(f"{LABELS.get(c, c)} {n}" for c, n in per_agent.items() if n)
-    lines += [f"{len(failed)} failures: {counts}.", ""]
+    lines += [f"{len(failed)} failures: {counts}.{_flag_counts(res, failed)}", ""]
     lines += [
-        "| agent | run | seed | ADD, mm | ADI, mm | rotation error, deg | rotation NEES |",
-        "|---|---|---|---|---|---|---|",
+        "| agent | run | seed | ADD, mm | ADI, mm | rotation error, deg | rotation NEES | sure? |",
+        "|---|---|---|---|---|---|---|---|",
         *(_row(res, c, i) for c, i in failed[:limit]),
     ]
     if len(failed) > limit:

@@ -134,7 +134,9 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
     finally:
         env.close()
     agent_args = _full_kwargs(TouchAgent, TouchAgentConfig, settings.agent_kwargs("random"))
-    belief_args = _full_kwargs(BeliefAgent, BeliefAgentConfig, settings.agent_kwargs("mi"))
+    symmetric = success_metric(symmetry) == "adi"
+    belief_kwargs = settings.agent_kwargs("mi", symmetric)
+    belief_args = _full_kwargs(BeliefAgent, BeliefAgentConfig, belief_kwargs)
     return {
         "object_diameter_m": diameter,
         "object_symmetry": symmetry,

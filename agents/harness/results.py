@@ -56,7 +56,16 @@ LABELS = {
     "mi_random": "random (belief)",
 }
 
-METRICS = ("pos_err_m", "rot_err_deg", "add_m", "adi_m", "decide_ms", "update_ms", "rot_nees")
+METRICS = (
+    "pos_err_m",
+    "rot_err_deg",
+    "add_m",
+    "adi_m",
+    "decide_ms",
+    "update_ms",
+    "rot_nees",
+    "converged",
+)
 ICP_METRICS = ("icp_pos_err_m", "icp_rot_err_deg", "icp_add_m", "icp_adi_m")
 
 

@@ -44,11 +44,14 @@ CSV_COLUMNS = (
     "icp_add_m",
     "icp_adi_m",
     "rot_nees",
+    "converged",
 )
 """Columns of ``results.csv``, in order: the design's columns (``rot_err_deg`` taken modulo the
 object's declared symmetry, ``meta.json``; ADD and ADI both kept), the ICP baseline extras, then
 ``rot_nees``, the normalized estimation error squared eᵀ P⁻¹ e of the rotation (e the body-frame
-rotation vector log(R̂ᵀ R), P the agent's covariance of it; 3 on average when consistent)."""
+rotation vector log(R̂ᵀ R), P the agent's covariance of it; 3 on average when consistent), and
+``converged``: 1 if the agent says it is sure of its estimate (``agent.converged``), 0 if not,
+NaN for agents that say nothing."""
 
 METRIC_POINTS_SEED = 0
 """Seed of the surface samples used by ADD/ADI (fixed: identical in every process and episode)."""
@@ -137,21 +140,34 @@ class RolloutSettings:
         )
         return task_info(spec, self.noise_std, self.tip_radius)
 
-    def agent_fields(self, criterion: str) -> dict:
+    def agent_fields(self, criterion: str, symmetric: bool = False) -> dict:
         """The agent arguments that the batch sets (besides name, mesh, rng, task and preset):
-        the candidate count, and the random touches of the paper agents."""
+        the candidate count, the random touches of the paper agents, and for the belief agents
+        the metric of their confidence (ADD-S for a ``symmetric`` object, else ADD: the
+        report's success metric)."""
         if criterion == "prior":
             return {}
         if criterion in BELIEF_AGENTS:
-            return {"n_candidates": self.candidates}
+            return {"n_candidates": self.candidates, "confidence_metric": _metric(symmetric)}
         return {"n_candidates": self.candidates, "n_random_touches": self.n_random_touches}
 
-    def agent_kwargs(self, criterion: str = "random") -> dict:
+    def agent_kwargs(self, criterion: str = "random", symmetric: bool = False) -> dict:
         """Every keyword argument the batch's agent ``criterion`` is built with besides name,
         mesh and rng: the task's settings (:func:`agents.agent_settings`) and
         :meth:`agent_fields`."""
         task = self.task_info()
-        return agent_settings(criterion, task, self.preset) | self.agent_fields(criterion)
+        fields = self.agent_fields(criterion, symmetric)
+        return agent_settings(criterion, task, self.preset) | fields
+
+
+def _converged(agent) -> float:
+    """1.0 / 0.0: the agent says it is sure / unsure (``agent.converged``); NaN: it says nothing."""
+    flag = getattr(agent, "converged", None)
+    return float("nan") if flag is None else float(bool(flag))
+
+
+def _metric(symmetric: bool) -> str:
+    return "adi" if symmetric else "add"
 
 
 @dataclass(frozen=True)
@@ -241,6 +257,7 @@ class EpisodeRunner:
         self.metric_points = metric_points(self.mesh, settings.n_metric_points)
         self._metric_tree = cKDTree(self.metric_points)  # ADI queries, built once
         self._symmetry_args = symmetry_args(self.env.unwrapped.asset.symmetry)
+        self._symmetric = bool(self._symmetry_args)
         # ICP starts when TIQF does: at contact n_random_touches + 1 (>= 3 points for Procrustes).
         self.icp = IcpEstimator(self.mesh, min_points=max(3, settings.n_random_touches + 1))
         self._agents: dict = {}
@@ -253,7 +270,7 @@ class EpisodeRunner:
         ``reset(obs, info, rng=...)`` clears its episode state and checks the task."""
 
         if criterion not in self._agents:
-            fields = self.settings.agent_fields(criterion)
+            fields = self.settings.agent_fields(criterion, self._symmetric)
             preset = self.settings.preset
             agent = make_agent(criterion, self.mesh, rng, task=task, preset=preset, **fields)
             self._agents[criterion] = agent
@@ -322,6 +339,7 @@ class EpisodeRunner:
                 "icp_add_m": icp_add,
                 "icp_adi_m": icp_adi,
                 "rot_nees": rotation_nees(agent, T_gt),
+                "converged": _converged(agent),
             }
             rows.append(row)
             if hooks is not None:
