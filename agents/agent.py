@@ -6,7 +6,7 @@ share the candidate sampler, the ray caster and the filter, so they differ only 
 
 Episode protocol (Gymnasium loop)::
 
-    agent.reset(obs)                  # reads obs["prior_pose"], restarts the filter from the prior
+    agent.reset(obs, info)            # obs["prior_pose"]; info["task"] checked; filter restarted
     while ...:
         action = agent.act()          # (6,) [origin world m, direction]
         obs, reward, term, trunc, info = env.step(action)

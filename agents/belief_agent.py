@@ -2,7 +2,7 @@
 
 Per episode (same protocol as :class:`agents.agent.TouchAgent`)::
 
-    agent.reset(obs)            # K hypotheses from the prior's support about obs["prior_pose"]
+    agent.reset(obs, info)      # K hypotheses from the prior's support about obs["prior_pose"]
     action = agent.act()        # the candidate ray of largest I(Z; K) (agents.information)
     agent.observe(obs)          # every touch reweighs the belief: contact point, normal, or miss
     T_hat = agent.estimate      # the belief's best pose, refined by TIQF on the contacts
