@@ -27,7 +27,6 @@ import numpy as np  # noqa: E402
 
 import envs  # noqa: E402,F401  (registers TactilePose-v0)
 from agents import make_agent  # noqa: E402
-from agents.config import EnvSettings, belief_agent_kwargs  # noqa: E402
 from agents.harness.batch import BatchConfig, run_batch  # noqa: E402
 from agents.harness.rollout import RolloutSettings  # noqa: E402
 
@@ -82,18 +81,17 @@ def cost_vs_touch(touches: int = 60, episodes: int = 3, seed: int = 0, block: in
     for name, (trans, rot) in COST_PRIORS.items():
         env = gymnasium.make(
             "TactilePose-v0",
+            task="paper",  # the truth at the origin, as the committed figures; the prior's ranges:
             prior_translation_range=trans,
             prior_rotation_range_deg=rot,
             max_episode_steps=touches,
         )
-        kwargs = belief_agent_kwargs(EnvSettings(0.005, 0.004, trans, rot))
         update, decide = np.zeros((episodes, touches)), np.zeros((episodes, touches))
         for e in range(episodes):
-            agent = make_agent(
-                "mi", env.unwrapped.object_mesh, np.random.default_rng(seed + e), **kwargs
-            )
-            obs, _ = env.reset(seed=seed + e)
-            agent.reset(obs)
+            obs, info = env.reset(seed=seed + e)
+            rng = np.random.default_rng(seed + e)
+            agent = make_agent("mi", env.unwrapped.object_mesh, rng, task=info["task"])
+            agent.reset(obs, info)
             for t in range(touches):
                 obs, *_ = env.step(agent.act())
                 agent.observe(obs)

@@ -184,12 +184,18 @@ def _default_sigint() -> None:
 @pytest.mark.parametrize("delay_s", [0.15, 0.6])
 def test_ctrl_c_during_start_up_stops_cleanly(tmp_path, delay_s):
     """Ctrl-C while the CLI imports and checks: exit 130 with one line, not swallowed (trimesh
-    catches BaseException around its imports: the batch then ran to its end, rc 1 in its report)."""
+    catches BaseException around its imports: the batch then ran to its end, rc 1 in its report).
+    The delay counts from when an interpreter is up (timed just before, on the same machine): a
+    signal inside Python's own start-up (its site import) is a fatal error no script can catch,
+    and on a loaded machine start-up alone took over 0.15 s."""
     out = tmp_path / "out"
+    start = time.monotonic()
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    startup_s = time.monotonic() - start
     cmd = [sys.executable, SCRIPT, *TINY_ARGS, "--runs", "100", "--out", str(out)]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                             preexec_fn=_default_sigint)  # fmt: skip
-    time.sleep(delay_s)
+    time.sleep(startup_s + delay_s)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
