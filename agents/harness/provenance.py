@@ -53,7 +53,9 @@ def package_versions(names: Iterable[str] = PACKAGES) -> dict[str, str | None]:
 
 
 def git_revision(repo: Path | None = None) -> dict[str, str | bool | None]:
-    """``{"revision": HEAD sha or None, "dirty": tracked files modified}`` of the source tree."""
+    """``{"revision": HEAD sha or None, "dirty": tracked files modified}`` of the source tree:
+    the committed results and the README (``docs/``, ``README.md``) do not count, so a batch
+    that runs while an earlier target rewrites its results still says it ran clean code."""
     repo = repo or Path(__file__).resolve().parents[1]
 
     def git(*args: str) -> str | None:
@@ -66,7 +68,10 @@ def git_revision(repo: Path | None = None) -> dict[str, str | bool | None]:
         return out.stdout.strip()
 
     rev = git("rev-parse", "HEAD")
-    status = git("status", "--porcelain", "--untracked-files=no") if rev else None
+    results = (":(exclude)docs", ":(exclude)README.md")
+    status = (
+        git("status", "--porcelain", "--untracked-files=no", "--", ".", *results) if rev else None
+    )
     return {"revision": rev, "dirty": None if status is None else bool(status)}
 
 
