@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from agents import registry
 from agents.agent import InfoGainAgent, RandomAgent, TouchAgent
 from agents.belief_agent import BeliefAgent
 from agents.config import belief_agent_kwargs, get_preset
@@ -47,6 +48,24 @@ def agent_settings(name: str, task: Task | dict | None = None, preset: str = "de
     return get_preset(preset).touch_agent_kwargs(task)
 
 
+def register(name: str, factory) -> None:
+    """Make ``make_agent(name, ...)`` call ``factory(mesh, rng, task=task, **fields)`` in this
+    process (:mod:`agents.registry`: for batches, whose workers are other processes, use an
+    entry point or a ``"module:Factory"`` name)."""
+    registry.register(name, factory, builtin=AGENT_NAMES)
+
+
+def _user_agent(name: str, object_mesh, rng, task: Task, fields: dict):
+    """An agent the benchmark does not bundle (:mod:`agents.registry`)."""
+    factory = registry.find_factory(name)
+    if factory is None:
+        known = (*AGENT_NAMES, *registry.known_names())
+        raise ValueError(
+            f"agent name must be one of {known} or a 'package.module:Factory', got {name!r}"
+        )
+    return registry.check_agent(factory(object_mesh, rng, task=task, **fields), name)
+
+
 def make_agent(
     name: str,
     object_mesh: trimesh.Trimesh,
@@ -59,7 +78,9 @@ def make_agent(
 
     Args:
         name: ``"prior"``, an information-gain criterion, ``"random"``, ``"mi"`` or
-            ``"mi_random"``.
+            ``"mi_random"``; or a name of :mod:`agents.registry` (registered, an entry point,
+            or ``"package.module:Factory"``), built as ``factory(mesh, rng, task=task,
+            **fields)``.
         object_mesh: reference surface in the object frame (m).
         rng: the agent's generator.
         task: the env's ``info["task"]`` (or an :class:`agents.task.Task`): every setting that
@@ -72,6 +93,8 @@ def make_agent(
             agents, :class:`agents.config.BeliefAgentConfig` fields for the belief agents).
     """
     task = Task() if task is None else Task.from_info(task)
+    if name not in AGENT_NAMES:
+        return _user_agent(name, object_mesh, rng, task, fields)
     kwargs = agent_settings(name, task, preset) | fields
     if name == "prior":
         return PriorAgent(object_mesh, rng, task=task, **kwargs)
@@ -96,4 +119,5 @@ __all__ = [
     "Task",
     "agent_settings",
     "make_agent",
+    "register",
 ]

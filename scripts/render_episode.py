@@ -21,12 +21,17 @@ from tqdm import tqdm  # noqa: E402
 from agents import AGENT_NAMES  # noqa: E402
 from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed  # noqa: E402
 from agents.harness.video import record_episode  # noqa: E402
+from agents.registry import check_batch_name  # noqa: E402
 from envs.tasks import DEFAULT_TASK, TASKS  # noqa: E402
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--criterion", choices=AGENT_NAMES, default="kl")
+    p.add_argument(
+        "--criterion",
+        default="kl",
+        help=f"one of {', '.join(AGENT_NAMES)}, an installed entry point or package.module:Factory",
+    )
     p.add_argument("--touches", type=int, default=10, help="touches in the episode")
     p.add_argument("--seed", type=int, default=0, help="base seed (as in rollouts.py)")
     p.add_argument("--run", type=int, default=0, help="run index (as in rollouts.py)")
@@ -56,6 +61,7 @@ def main(argv: list[str] | None = None) -> None:
             fps=args.fps,
         )
         spec = EpisodeSpec(args.criterion, args.run, run_seed(args.seed, args.run))
+        check_batch_name(args.criterion, AGENT_NAMES)
     except ValueError as err:
         raise SystemExit(f"render_episode.py: error: {err}") from None
     runner = EpisodeRunner(settings, render=True)

@@ -67,7 +67,9 @@ def _parser() -> _Parser:
     p.add_argument(
         "--criteria",
         default=",".join(AGENT_NAMES),
-        help=f"comma-separated, from {', '.join(AGENT_NAMES)}",
+        help=f"comma-separated, from {', '.join(AGENT_NAMES)}; or your own agent: an installed "
+        "entry point (group tactilepose.agents) or package.module:Factory, called as "
+        "Factory(mesh, rng, task=task)",
     )
     p.add_argument("--runs", type=int, default=6, help="paired runs per criterion")
     p.add_argument("--touches", type=int, default=30, help="touches per episode")

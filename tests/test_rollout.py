@@ -145,7 +145,7 @@ def test_bad_batch_arguments_raise():
     with pytest.raises(ValueError, match="noise_std"):
         RolloutSettings(noise_std=-1.0)
     with pytest.raises(ValueError, match="criterion"):
-        EpisodeSpec("entropy", 0, 1)
+        EpisodeSpec("", 0, 1)  # any agent name (checked by the batch), not an empty one
     with pytest.raises(ValueError, match="base_seed"):
         run_seed(-1, 0)
 

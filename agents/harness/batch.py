@@ -23,6 +23,7 @@ summary and plots of what finished are written before the interrupt goes on; any
 from __future__ import annotations
 
 import os
+import re
 import threading
 import time
 from collections.abc import Callable
@@ -47,6 +48,7 @@ from agents.harness.rollout import (
     RolloutSettings,
     run_seed,
 )
+from agents.registry import check_batch_name
 
 __all__ = ["BACKENDS", "BatchConfig", "BatchPlan", "BatchResult", "Job", "WorkerDied"]
 
@@ -75,9 +77,10 @@ class BatchConfig:
     def __post_init__(self) -> None:
         crits = tuple(self.criteria)
         object.__setattr__(self, "criteria", crits)
-        bad = [c for c in crits if c not in AGENT_NAMES]
-        if not crits or bad or len(set(crits)) != len(crits):
-            raise ValueError(f"criteria must be distinct names from {AGENT_NAMES}, got {crits}")
+        if not crits or len(set(crits)) != len(crits):
+            raise ValueError(f"criteria must be distinct agent names, got {crits}")
+        for c in crits:
+            check_batch_name(c, AGENT_NAMES)  # bundled, entry point or module:Factory
         for name, low in (("runs", 1), ("workers", 1), ("videos", 0), ("seed", 0)):
             v = getattr(self, name)
             if not isinstance(v, int) or v < low:
@@ -147,11 +150,16 @@ def make_jobs(config: BatchConfig, out_dir: str | Path) -> list[Job]:
     seeds = [run_seed(config.seed, r) for r in range(config.runs)]
     jobs = [Job(EpisodeSpec(c, r, seeds[r])) for r in range(config.runs) for c in config.criteria]
     jobs += [
-        Job(EpisodeSpec(c, r, seeds[r]), str(video_dir / f"{c}_run{r}.mp4"))
+        Job(EpisodeSpec(c, r, seeds[r]), str(video_dir / f"{_file_name(c)}_run{r}.mp4"))
         for r in range(config.videos)
         for c in (config.video_criteria or config.criteria)
     ]
     return jobs
+
+
+def _file_name(criterion: str) -> str:
+    """``criterion`` as a file name: a ``module:Factory`` agent's ``.`` and ``:`` become ``_``."""
+    return re.sub(r"[^A-Za-z0-9_\-]", "_", criterion)
 
 
 def _now() -> str:

@@ -145,7 +145,7 @@ class RolloutSettings:
         the candidate count, the random touches of the paper agents, and for the belief agents
         the metric of their confidence (ADD-S for a ``symmetric`` object, else ADD: the
         report's success metric)."""
-        if criterion == "prior":
+        if criterion == "prior" or criterion not in AGENT_NAMES:  # a user's agent: its own
             return {}
         if criterion in BELIEF_AGENTS:
             return {"n_candidates": self.candidates, "confidence_metric": _metric(symmetric)}
@@ -179,8 +179,8 @@ class EpisodeSpec:
     seed: int
 
     def __post_init__(self) -> None:
-        if self.criterion not in AGENT_NAMES:
-            raise ValueError(f"criterion must be one of {AGENT_NAMES}, got {self.criterion!r}")
+        if not isinstance(self.criterion, str) or not self.criterion:
+            raise ValueError(f"criterion must be an agent name, got {self.criterion!r}")
         if not isinstance(self.run, int | np.integer) or self.run < 0:
             raise ValueError(f"run must be an integer >= 0, got {self.run!r}")
 
@@ -211,10 +211,15 @@ def metric_points(mesh, n: int) -> np.ndarray:
 
 def rotation_nees(agent, T_gt: np.ndarray) -> float:
     """eᵀ P⁻¹ e of the agent's rotation estimate: e = log(R̂ᵀ R) (3,) rad (body frame), P =
-    ``agent.rotation_covariance()`` (3, 3) rad²; NaN if P is not positive definite."""
+    ``agent.rotation_covariance()`` (3, 3) rad²; NaN if P is not positive definite or the agent
+    has no ``rotation_covariance`` (an optional diagnostic)."""
 
+    if not hasattr(agent, "rotation_covariance"):  # an optional diagnostic
+        return float("nan")
     e = Rotation.from_matrix(agent.estimate[:3, :3].T @ T_gt[:3, :3]).as_rotvec()
-    P = agent.rotation_covariance()
+    P = np.asarray(agent.rotation_covariance(), dtype=np.float64)
+    if P.shape != (3, 3) or not np.all(np.isfinite(P)):
+        return float("nan")
     try:
         L = np.linalg.cholesky(P)
     except np.linalg.LinAlgError:
@@ -303,9 +308,13 @@ class EpisodeRunner:
 
         rng = agent_rng(spec.seed)
         obs, info = self.env.reset(seed=int(spec.seed))
-        agent = self.agent(spec.criterion, rng, info["task"])
         T_gt = pose_to_matrix(np.asarray(info["object_pose"], dtype=np.float64))
-        agent.reset(obs, info, rng=rng)
+        if spec.criterion in AGENT_NAMES:  # built once per runner, the episode's rng at reset
+            agent = self.agent(spec.criterion, rng, info["task"])
+            agent.reset(obs, info, rng=rng)
+        else:  # a user's agent (agents.registry): built per episode with the episode's rng
+            agent = make_agent(spec.criterion, self.mesh, rng, task=info["task"])
+            agent.reset(obs, info)
         T_icp = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.icp.reset(T_icp)
         if hooks is not None:
@@ -332,8 +341,8 @@ class EpisodeRunner:
                 "add_m": add,
                 "adi_m": adi,
                 "contact": contact,
-                "decide_ms": float(agent.last_decide_ms),
-                "update_ms": float(agent.last_update_ms),
+                "decide_ms": float(getattr(agent, "last_decide_ms", float("nan"))),
+                "update_ms": float(getattr(agent, "last_update_ms", float("nan"))),
                 "icp_pos_err_m": icp_pos,
                 "icp_rot_err_deg": icp_rot,
                 "icp_add_m": icp_add,

@@ -118,7 +118,7 @@ class _VideoHooks:
 
     def _still(self, agent, n: int) -> None:
         self.env.set_overlay(
-            estimate=agent.estimate, initial=self.prior, rays=self.ray, points=agent.points
+            estimate=agent.estimate, initial=self.prior, rays=self.ray, points=_points(agent)
         )
         frame = self.annotate(self.env.render())
         for _ in range(n):
@@ -139,7 +139,7 @@ class _VideoHooks:
         origin, direction = action[:3], action[3:] / np.linalg.norm(action[3:])
         self.ray = ((origin, direction),)
         self.env.set_overlay(
-            estimate=agent.estimate, initial=self.prior, rays=self.ray, points=agent.points
+            estimate=agent.estimate, initial=self.prior, rays=self.ray, points=_points(agent)
         )
         self._status(touch, "   probing...")
 
@@ -199,3 +199,8 @@ def record_episode(
         writer.close()
     os.replace(part, path)
     return rows
+
+
+def _points(agent) -> np.ndarray:
+    """(N, 3) contacts the agent uses, for the overlay; none for an agent without ``points``."""
+    return np.asarray(getattr(agent, "points", np.empty((0, 3))), dtype=np.float64).reshape(-1, 3)
