@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import inspect
 import numbers
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import TYPE_CHECKING
 
 from agents.checks import bad_value, check_integers, check_reals
@@ -62,19 +62,54 @@ class _Settings:
 class Configured:
     """Base of the agents that keep their settings in a frozen ``config`` dataclass.
 
-    ``agent.n_plan = 16`` would otherwise add an attribute nothing reads (the agent reads
-    ``agent.config.n_plan``) and change nothing, silently; here it raises AttributeError that
-    says how to change the setting: ``agent.config = dataclasses.replace(agent.config, ...)``.
+    Settings are read when the agent is built (hypothesis counts, filters, samplers), so an agent
+    never changes them afterwards: ``agent.n_plan = 16`` (an attribute nothing reads) and
+    ``agent.config = ...`` (ignored for every setting read at construction) raise
+    AttributeError; :meth:`replace` builds a new agent with the changes instead.
     """
+
+    def __new__(cls, *args, **kwargs):
+        agent = super().__new__(cls)
+        agent.__dict__["_init"] = (args, kwargs)  # the constructor call, for replace()
+        return agent
 
     def __setattr__(self, name: str, value) -> None:
         config = self.__dict__.get("config")
+        if config is not None and name == "config":
+            raise AttributeError(
+                f"{type(self).__name__}.config is fixed when the agent is built: use "
+                "agent = agent.replace(field=...)"
+            )
         if config is not None and name not in self.__dict__ and name in _field_names(config):
             raise AttributeError(
                 f"{name!r} is a setting of {type(self).__name__}.config ({type(config).__name__}, "
-                f"frozen): use agent.config = dataclasses.replace(agent.config, {name}=...)"
+                f"frozen): use agent = agent.replace({name}=...)"
             )
         super().__setattr__(name, value)
+
+    def replace(self, **changes):
+        """A new agent of this class built as this one was, with ``changes``: fields of its
+        config and constructor arguments (e.g. ``n_candidates``); the same generator and task.
+        ValueError names an unknown change."""
+        cls = type(self)
+        args, kwargs = self.__dict__["_init"]
+        bound = inspect.signature(cls.__init__).bind(self, *args, **kwargs).arguments
+        bound.pop("self")
+        extra = bound.pop(_var_keyword(cls.__init__), {})
+        names = _field_names(self.config)
+        own = {k: v for k, v in changes.items() if k not in names}
+        unknown = sorted(set(own) - set(inspect.signature(cls.__init__).parameters) - {"self"})
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} settings {unknown}")
+        config = replace(self.config, **{k: v for k, v in changes.items() if k in names})
+        rest = {k: v for k, v in extra.items() if k not in names}
+        return cls(**(bound | rest | own | {"config": config}))
+
+
+def _var_keyword(function) -> str:
+    """The name of ``function``'s ``**kwargs`` parameter ("" if none)."""
+    kinds = inspect.signature(function).parameters.items()
+    return next((n for n, p in kinds if p.kind is inspect.Parameter.VAR_KEYWORD), "")
 
 
 def _field_names(config) -> frozenset[str]:

@@ -15,7 +15,6 @@ consistent, more is overconfident.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import os
 import tempfile
 import time
@@ -47,11 +46,10 @@ def _played_agent(env, touches: int, seed: int, **kwargs):
 def mi_scaling(touches: int = 15, repeats: int = 15, seed: int = 0) -> dict:
     """Median ``act()`` ms over C x n_plan and ``observe()`` ms over K (module docstring)."""
     env = gymnasium.make("TactilePose-v0", task="paper")  # as the committed figures
-    agent, _ = _played_agent(env, touches, seed)
     decide = {}
     for n_plan in (16, 32, 64, 128):
+        agent, _ = _played_agent(env, touches, seed, n_plan=n_plan)  # the same episode each
         for c in (125, 250, 500, 1000):
-            agent.config = dataclasses.replace(agent.config, n_plan=n_plan)
             agent.n_candidates = c
             times = []
             for _ in range(repeats):  # act() leaves the belief as it is

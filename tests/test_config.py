@@ -107,7 +107,18 @@ def test_setting_a_config_field_on_an_agent_raises_instead_of_doing_nothing():
         with pytest.raises(AttributeError, match=f"'{field}' is a setting of .*replace"):
             setattr(agent, field, 16)
         assert field not in vars(agent)
-        agent.config = dataclasses.replace(agent.config, **{field: 16})
-        assert getattr(agent.config, field) == 16
+        with pytest.raises(AttributeError, match=r"agent = agent.replace"):
+            agent.config = dataclasses.replace(agent.config, **{field: 16})  # was ignored
+        new = agent.replace(**{field: 16}, n_candidates=9)
+        assert type(new) is type(agent) and getattr(new.config, field) == 16
+        assert new.n_candidates == 9 and new.task == agent.task and new.rng is agent.rng
         agent.n_candidates = 7  # an attribute of the agent itself
         assert agent.n_candidates == 7
+        with pytest.raises(ValueError, match="unknown .* settings \\['bogus'\\]"):
+            agent.replace(bogus=1)
+    kl = make_agent("kl", mesh, np.random.default_rng(0)).replace(noise_std=0.001)
+    assert kl.filter.rho == pytest.approx(8e-6)  # read at construction: ρ = 8σ²
+    mi = make_agent("mi", mesh, np.random.default_rng(0)).replace(n_hypotheses=200)
+    obs = {"prior_pose": np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])}
+    mi.reset(obs)
+    assert len(mi.belief.weights) == 200  # K read at construction
