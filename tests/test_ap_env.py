@@ -198,6 +198,7 @@ def _same(a, b) -> None:
         np.testing.assert_array_equal(a, b, strict=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["deepcopy", "pickle"])
 def test_copies_continue_the_episode(how):
     copier = copy.deepcopy if how == "deepcopy" else (lambda e: pickle.loads(pickle.dumps(e)))

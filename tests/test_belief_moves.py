@@ -66,6 +66,7 @@ def _gauss_score(target_t):
     return score
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rot", [np.pi / 2, np.pi])
 def test_mode_jumps_leave_the_euler_uniform_prior_invariant(rot):
     """With a likelihood of the translation only, the rotation marginal is the prior: uniform in

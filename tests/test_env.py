@@ -80,6 +80,7 @@ def test_registration_and_contract(env):
     assert obs in env.observation_space
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("render_mode", [None, "rgb_array"])
 def test_check_env_is_clean(render_mode):
     """Gymnasium's own checker, unpatched, every warning an error. Its seeded random ray misses
@@ -253,6 +254,7 @@ def test_no_physics_warnings_during_touches(env):
         assert not np.any(u.data.warning.number)
 
 
+@pytest.mark.slow
 def test_kwargs_are_validated():
     for kwargs in (
         {"noise_std": -0.1},

@@ -96,6 +96,7 @@ def test_tiqf_raw_floats_update_or_raise_unchanged(values):
     assert fuzz.check_tiqf(t, kind, pts) == ("rejected" if far else "updated")
 
 
+@pytest.mark.slow
 def test_run_reports_no_unexpected_outcome():
     counts, unexpected = fuzz.run(150, np.random.default_rng(1), objects=("bracket", "bottle"))
     assert unexpected == [] and sum(sum(c.values()) for c in counts.values()) == 150

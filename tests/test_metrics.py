@@ -37,6 +37,7 @@ def test_add_and_adi_match_brute_force():
     assert metrics.adi(T_gt, T_est, pts) <= metrics.add(T_gt, T_est, pts)
 
 
+@pytest.mark.slow
 def test_pose_errors_equal_each_metric_bit_for_bit():
     """pose_errors is the rollout's one call per estimate: every value exactly as its function."""
     rng = np.random.default_rng(3)

@@ -213,6 +213,7 @@ def registered_bunny():
     return f
 
 
+@pytest.mark.slow
 def test_sample_poses_follow_the_belief_and_keep_the_data_centroid(registered_bunny):
     f = registered_bunny
     T = sample_poses(f, 4000, np.random.default_rng(0), inflation=4.0)

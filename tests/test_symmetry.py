@@ -107,6 +107,7 @@ def test_prisms_and_tetrahedron_have_their_dihedral_and_tetrahedral_groups(name,
         ("capsule", trimesh.creation.capsule(0.08, 0.03, count=[24, 24]), True),
     ],
 )
+@pytest.mark.slow
 def test_solids_of_revolution_are_continuous_about_z(name, mesh, flip):
     sym = detect_symmetry(mesh)
     assert sym == {

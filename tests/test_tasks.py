@@ -39,6 +39,7 @@ def test_paper_task_draws_upright_truth_at_the_origin_and_bounded_prior():
     env.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["standard", "wide", "global"])
 def test_tasks_draw_the_truth_anywhere_and_the_prior_within_their_ranges(task):
     """Position uniform over the task's cube, orientation uniform on SO(3) (the mean of the
