@@ -24,11 +24,13 @@ import re
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
+import numpy as np
+
 ENTRY_POINT_GROUP = "tactilepose.agents"
 """Entry-point group of installed packages' agent factories."""
 
-REQUIRED = ("reset", "act", "observe", "estimate")
-"""What every agent has (module docstring)."""
+REQUIRED = ("reset", "act", "observe")
+"""The methods every agent has when it is built; ``estimate`` must exist once it is reset."""
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 _SPEC = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
@@ -103,9 +105,22 @@ def known_names() -> tuple[str, ...]:
 
 
 def check_agent(agent, name: str):
-    """``agent`` if it has everything in :data:`REQUIRED`, else ValueError naming what it lacks."""
+    """``agent`` if it has the methods of :data:`REQUIRED`, else ValueError naming what it lacks
+    (``estimate`` may be set by ``reset``: checked by :func:`check_reset_agent`)."""
     own = getattr(agent, "__dict__", {})
-    missing = [a for a in REQUIRED if not (hasattr(type(agent), a) or a in own)]
+    missing = [a for a in REQUIRED if not callable(getattr(type(agent), a, own.get(a)))]
     if missing:
         raise ValueError(f"agent {name!r} ({type(agent).__name__}) lacks {missing}")
     return agent
+
+
+def check_reset_agent(agent, name: str) -> None:
+    """ValueError unless ``agent`` (after ``reset``) has an ``estimate``: a (4, 4) finite array."""
+    estimate = getattr(agent, "estimate", None)
+    ok = estimate is not None and np.shape(estimate) == (4, 4) and np.all(np.isfinite(estimate))
+    if not ok:
+        kind = type(agent).__name__
+        raise ValueError(
+            f"agent {name!r} ({kind}): after reset, estimate must be a finite 4x4 transform, "
+            f"got {estimate!r}"
+        )

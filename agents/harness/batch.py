@@ -199,7 +199,8 @@ def prepare_batch(config: BatchConfig, out_dir: str | Path, existing: str = "ref
         import_ray()
     if existing == "refuse":
         rd.refuse_non_empty(out)
-    described = describe_object_and_defaults(config.settings)  # ValueError for a bad object
+    described = describe_object_and_defaults(config.settings, config.criteria)  # ValueError: a
+    # bad object, or a user's agent that does not build
     jobs = make_jobs(config, out)
     cfg = _config_json(config, out, described)
     kept: list[dict] = []

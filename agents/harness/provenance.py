@@ -17,9 +17,12 @@ from dataclasses import asdict, fields
 from importlib import metadata
 from pathlib import Path
 
-from agents import BeliefAgent, IcpEstimator, TouchAgent
+import numpy as np
+
+from agents import AGENT_NAMES, BeliefAgent, IcpEstimator, TouchAgent, make_agent
 from agents.config import BeliefAgentConfig, TouchAgentConfig
 from agents.harness.rollout import RolloutSettings
+from agents.registry import check_reset_agent
 from tiqf.metrics import object_diameter
 
 PACKAGES = (
@@ -120,7 +123,27 @@ def success_metric(symmetry: dict) -> str:
     return "add" if symmetry.get("kind", "none") == "none" else "adi"
 
 
-def describe_object_and_defaults(settings: RolloutSettings) -> dict:
+def try_user_agents(env, criteria: tuple[str, ...]) -> None:
+    """Build and reset, on one reset of ``env``, every agent of ``criteria`` the benchmark does
+    not bundle (:mod:`agents.registry`), so that a broken one is a one-line ValueError before
+    the batch starts rather than a worker's traceback."""
+    user = [c for c in criteria if c not in AGENT_NAMES]
+    if not user:
+        return
+    obs, info = env.reset(seed=0)
+    for name in user:
+        try:
+            mesh, rng = env.unwrapped.object_mesh, np.random.default_rng(0)
+            agent = make_agent(name, mesh, rng, task=info["task"])
+            agent.reset(obs, info)
+            check_reset_agent(agent, name)
+        except ValueError:
+            raise
+        except Exception as err:  # a user's code: any failure is a bad agent, said in one line
+            raise ValueError(f"agent {name!r} failed to build or reset: {err!r}") from err
+
+
+def describe_object_and_defaults(settings: RolloutSettings, criteria: tuple = ()) -> dict:
     """Object diameter (m) and symmetry, the report's success metric, the task the agents are
     told (``info["task"]``) and the full env and agent arguments (defaults + these settings).
 
@@ -133,6 +156,7 @@ def describe_object_and_defaults(settings: RolloutSettings) -> dict:
     kwargs = settings.env_kwargs(render=False)
     env = gymnasium.make("TactilePose-v0", **kwargs)
     try:
+        try_user_agents(env, tuple(criteria))
         diameter = object_diameter(env.unwrapped.object_mesh.vertices)
         symmetry = object_symmetry(env.unwrapped.asset)
         env_args = _defaults(type(env.unwrapped).__init__) | kwargs

@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation
 from agents import AGENT_NAMES, BELIEF_AGENTS, IcpEstimator, Task, agent_settings, make_agent
 from agents.checks import check_integers, check_reals
 from agents.config import get_preset
+from agents.registry import check_reset_agent
 from tiqf import metrics
 from tiqf.quaternion import pose_to_matrix
 
@@ -315,6 +316,7 @@ class EpisodeRunner:
         else:  # a user's agent (agents.registry): built per episode with the episode's rng
             agent = make_agent(spec.criterion, self.mesh, rng, task=info["task"])
             agent.reset(obs, info)
+            check_reset_agent(agent, spec.criterion)
         T_icp = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.icp.reset(T_icp)
         if hooks is not None:
