@@ -176,3 +176,25 @@ def test_objects_follow_the_same_rules(tmp_path):
     run_objects(config, ["block"], out, existing="overwrite")
     assert not (out / "bracket").exists()  # a folder of the previous batch, not of this one
     assert "bracket" not in (out / "summary.md").read_text()
+
+
+@pytest.mark.slow
+def test_resume_refuses_a_folder_whose_object_changed(tmp_path, monkeypatch):
+    """The same path, another object (a box turned 90 deg): --resume would mix two objects' runs;
+    the configuration holds the object's content hash, so it refuses, naming it."""
+    import numpy as np
+    import trimesh
+
+    from agents.harness.batch import prepare_batch
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))  # the asset cache, under tmp
+    part = tmp_path / "part.obj"
+    box = trimesh.creation.box((0.12, 0.06, 0.04))
+    box.export(part)
+    settings = RolloutSettings(object=str(part), touches=2, candidates=20, n_metric_points=100)
+    config = BatchConfig(criteria=("prior",), runs=1, videos=0, workers=1, settings=settings)
+    run_batch(config, tmp_path / "out")
+    box.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 0, 1]))
+    box.export(part)
+    with pytest.raises(ValueError, match="object_sha256"):
+        prepare_batch(config, tmp_path / "out", existing="resume")

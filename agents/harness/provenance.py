@@ -8,6 +8,7 @@ settings, so that ``config.json`` records every setting, not only those given on
 
 from __future__ import annotations
 
+import hashlib
 import inspect
 import os
 import platform
@@ -117,6 +118,19 @@ def object_symmetry(asset) -> dict:
     return dict(getattr(asset, "symmetry", None) or {"kind": "none"})
 
 
+def object_sha256(asset) -> str:
+    """SHA-256 of what the rows depend on in the object: its reference surface (vertices, faces)
+    and its collision hulls' files, so that ``--resume`` refuses a folder whose object changed
+    under the same path or name."""
+    digest = hashlib.sha256()
+    mesh = asset.reference_mesh
+    digest.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
+    digest.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    for path in asset.collision_mesh_paths:
+        digest.update(Path(path).read_bytes())
+    return digest.hexdigest()
+
+
 def success_metric(symmetry: dict) -> str:
     """The report's success metric for an object of ``symmetry`` (BOP convention): ``"add"``
     without symmetry, ``"adi"`` (ADD-S) for a symmetric object."""
@@ -159,6 +173,7 @@ def describe_object_and_defaults(settings: RolloutSettings, criteria: tuple = ()
         try_user_agents(env, tuple(criteria))
         diameter = object_diameter(env.unwrapped.object_mesh.vertices)
         symmetry = object_symmetry(env.unwrapped.asset)
+        content = object_sha256(env.unwrapped.asset)
         env_args = _defaults(type(env.unwrapped).__init__) | kwargs
     finally:
         env.close()
@@ -168,6 +183,7 @@ def describe_object_and_defaults(settings: RolloutSettings, criteria: tuple = ()
     belief_args = _full_kwargs(BeliefAgent, BeliefAgentConfig, belief_kwargs)
     return {
         "object_diameter_m": diameter,
+        "object_sha256": content,
         "object_symmetry": symmetry,
         "success_metric": success_metric(symmetry),
         "task": settings.task_info(),
