@@ -195,6 +195,12 @@ def main(argv: list[str] | None = None) -> None:
                   file=sys.stderr)  # fmt: skip
             raise SystemExit(130)
     plans = getattr(plan, "plans", [plan])
+    for p in plans:
+        dropped = p.cfg.get("resume_dropped_rows")
+        if dropped:
+            where = p.out / "results.csv"
+            note = f"{dropped} incomplete row(s) of {where} dropped; their episodes run again"
+            print(f"rollouts.py: {note}", file=sys.stderr)
     n = sum(len(p.jobs) for p in plans)
     out = plan.out
     done = 0

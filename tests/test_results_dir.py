@@ -121,6 +121,25 @@ def test_resume_reruns_an_episode_cut_short_on_another_backend(tmp_path, referen
     assert_rows_close(rows_of(tmp_path), reference)  # the resumed rows come from a worker process
 
 
+@pytest.mark.parametrize("keep", ["inside a number", "after a comma"])
+def test_resume_redoes_a_torn_last_row(tmp_path, reference, keep):
+    """A full disk cut the last line of a finished episode (issue: '...,92' for 92.779, kept
+    as 92; or '...,' that no resume could parse): the line has no newline, so it does not count,
+    its episode runs again, the rows equal an uninterrupted run's, and config.json says so."""
+    run_batch(CONFIG, tmp_path, report=False)
+    with open(tmp_path / "results.csv") as f:
+        lines = f.readlines()
+    last = lines[2 * TINY.touches].rstrip("\n")  # the last row of the second episode
+    cut = last[: last.rindex(",") + (3 if keep == "inside a number" else 1)]
+    (tmp_path / "results.csv").write_text("".join(lines[: 2 * TINY.touches]) + cut)
+    cfg = json.loads((tmp_path / "config.json").read_text())
+    (tmp_path / "config.json").write_text(json.dumps(cfg | {"finished": False}))
+    result = run_batch(CONFIG, tmp_path, report=False, existing="resume")
+    assert result.ran == 3  # the torn episode and the two never written
+    assert_rows_close(rows_of(tmp_path), reference)
+    assert json.loads((tmp_path / "config.json").read_text())["resume_dropped_rows"] == 1
+
+
 def test_resume_with_another_configuration_is_refused(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_batch(CONFIG, tmp_path, progress=stop_after(1))

@@ -208,6 +208,7 @@ def prepare_batch(config: BatchConfig, out_dir: str | Path, existing: str = "ref
         old = rd.read_config(out)
         rd.check_same_configuration(out, old, cfg)
         kept = rd.complete_episodes(out / "results.csv", config.settings.touches)
+        cfg["resume_dropped_rows"] = rd.read_complete_rows(out / "results.csv")[1]
         cfg["started_utc"] = old.get("started_utc", cfg["started_utc"])
         cfg["resumed_utc"] = [*old.get("resumed_utc", []), _now()]
         done = {(r["criterion"], int(r["run"])) for r in kept}

@@ -31,7 +31,7 @@ EXISTING = ("refuse", "overwrite", "resume")
 
 NOT_CONFIGURATION = (
     "out", "workers", "backend", "ray_address", "packages", "git", "machine", "started_utc",
-    "resumed_utc", "finished", "interrupted", "episodes", "wall_s",
+    "resumed_utc", "finished", "interrupted", "episodes", "wall_s", "resume_dropped_rows",
 )  # fmt: skip
 """Fields of ``config.json`` that are not the configuration: where and how the batch ran (the rows
 do not depend on the backend or the worker count) and its provenance and timing."""
@@ -125,23 +125,47 @@ def check_same_configuration(out: Path, old: dict, new: dict) -> None:
 
 
 def complete_episodes(csv_path: Path, touches: int) -> list[dict]:
-    """Rows of the episodes of ``csv_path`` that have every touch 1..``touches``, as written."""
-    if not csv_path.is_file():
-        return []
-    with csv_path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
-            raise ValueError(
-                f"cannot resume: {str(csv_path)!r} has header {reader.fieldnames}, expected "
-                f"{list(CSV_COLUMNS)}"
-            )
-        rows = [r for r in reader if None not in r and None not in r.values()]
+    """Rows of the episodes of ``csv_path`` that have every touch 1..``touches``, as written; a
+    torn or unparsable row (:func:`read_complete_rows`) does not count, so its episode runs
+    again."""
+    rows, _ = read_complete_rows(csv_path)
     episodes: dict[tuple[str, str], list[dict]] = {}
     for r in rows:
         episodes.setdefault((r["criterion"], r["run"]), []).append(r)
-    want = [str(t) for t in range(1, touches + 1)]
-    return [r for ep in episodes.values() if sorted(x["touch"] for x in ep) == sorted(want)
-            for r in ep]  # fmt: skip
+    want = sorted(str(t) for t in range(1, touches + 1))
+    return [r for ep in episodes.values() if sorted(x["touch"] for x in ep) == want for r in ep]
+
+
+def read_complete_rows(csv_path: Path) -> tuple[list[dict], int]:
+    """(rows, dropped) of ``csv_path``: a row counts only when its whole line was written (it
+    ends with a newline: a full disk or a crash can cut the last line, even inside a number)
+    and every field parses; ``dropped`` counts the others. ValueError for another header."""
+    if not csv_path.is_file():
+        return [], 0
+    with csv_path.open(newline="") as f:
+        lines = f.read().splitlines(keepends=True)
+    torn = int(bool(lines) and not lines[-1].endswith(("\n", "\r")))
+    reader = csv.DictReader(lines[: len(lines) - torn])
+    if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
+        raise ValueError(
+            f"cannot resume: {str(csv_path)!r} has header {reader.fieldnames}, expected "
+            f"{list(CSV_COLUMNS)}"
+        )
+    rows = list(reader)
+    good = [r for r in rows if _parsable(r)]
+    return good, torn + len(rows) - len(good)
+
+
+def _parsable(row: dict) -> bool:
+    """Every column present, nothing extra, every field but ``criterion`` a number."""
+    if None in row or None in row.values():
+        return False
+    try:
+        for column in CSV_COLUMNS[1:]:
+            float(row[column])
+    except ValueError:
+        return False
+    return True
 
 
 def write_text_atomic(path: Path, text: str) -> None:
