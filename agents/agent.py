@@ -63,11 +63,10 @@ from agents.planner import (
     sample_poses,
 )
 from agents.samples import even_samples
-from agents.task import Task, check_reset_info
+from agents.task import Task, start_episode
 from tiqf import TIQF
 from tiqf.divergences import DIVERGENCES
 from tiqf.measurement import tangent_basis
-from tiqf.quaternion import pose_to_matrix
 
 N_MODEL_POINTS = 20000
 """Surface samples of the mesh the filter uses for correspondences."""
@@ -170,12 +169,9 @@ class TouchAgent(Configured):
                 (ValueError naming the setting that differs).
             rng: if given, the generator for this episode onward (replaces the agent's).
         """
-        check_reset_info(self.task, info)
+        self._prior = start_episode(self.task, obs, info, rng)
         if rng is not None:
-            self.rng = _check_rng(rng)
-        if "prior_pose" not in obs:
-            raise ValueError(f"obs must contain 'prior_pose', got keys {sorted(obs)}")
-        self._prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
+            self.rng = rng
         self.filter.reset(self._prior)
         self._points = np.empty((0, 3))
         self._contact_rays = np.empty((0, 6))

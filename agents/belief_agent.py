@@ -41,9 +41,8 @@ from agents.config import BeliefAgentConfig, Configured
 from agents.information import touch_information
 from agents.planner import RayCaster, hypothetical_contacts
 from agents.samples import even_samples
-from agents.task import Task, check_reset_info
+from agents.task import Task, start_episode
 from tiqf import TIQF
-from tiqf.quaternion import pose_to_matrix
 
 CHOICES = ("mi", "random")
 
@@ -124,14 +123,9 @@ class BeliefAgent(Configured):
     ) -> None:
         """Start an episode from ``obs["prior_pose"]`` (7,); ``info["task"]`` must be the agent's
         :attr:`task` (ValueError naming the setting that differs); ``rng`` replaces the agent's."""
-        check_reset_info(self.task, info)
+        prior = start_episode(self.task, obs, info, rng)
         if rng is not None:
-            if not isinstance(rng, np.random.Generator):
-                raise ValueError(f"rng must be a np.random.Generator, got {type(rng)!r}")
             self.rng = rng
-        if "prior_pose" not in obs:
-            raise ValueError(f"obs must contain 'prior_pose', got keys {sorted(obs)}")
-        prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.belief.reset(prior, self.rng)
         self._estimate = prior
         self._confidence = self._confidence_of(prior)

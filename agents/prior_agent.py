@@ -16,8 +16,7 @@ import numpy as np
 import trimesh
 
 from agents.candidates import WORKSPACE_HALF
-from agents.task import Task, check_reset_info
-from tiqf.quaternion import pose_to_matrix
+from agents.task import Task, start_episode
 
 _INSIDE = 1e-6  # m: the ray origin lies this far inside the workspace faces
 
@@ -63,12 +62,7 @@ class PriorAgent:
     ) -> None:
         """Start an episode: the estimate becomes ``obs["prior_pose"]`` (7,); ``info["task"]``
         must be the agent's task (ValueError naming the setting that differs)."""
-        check_reset_info(self.task, info)
-        if rng is not None and not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a np.random.Generator, got {type(rng)!r}")
-        if "prior_pose" not in obs:
-            raise ValueError(f"obs must contain 'prior_pose', got keys {sorted(obs)}")
-        self._prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
+        self._prior = start_episode(self.task, obs, info, rng)
 
     def act(self) -> np.ndarray:
         """(6,) ray [origin (3) world m, unit direction (3)] from the workspace corner farthest

@@ -14,7 +14,10 @@ import dataclasses
 import math
 import numbers
 
+import numpy as np
+
 from agents.checks import check_reals
+from tiqf.quaternion import pose_to_matrix
 
 _TOLERANCE = 1e-12  # relative: settings that went through float() or JSON compare equal
 
@@ -108,3 +111,15 @@ def check_reset_info(task: Task | None, info) -> None:
         )
     if task is not None:
         task.check(info)
+
+
+def start_episode(task: Task | None, obs: dict, info, rng) -> np.ndarray:
+    """The checks of every agent's ``reset(obs, info, rng)``: ``info`` (:func:`check_reset_info`),
+    ``rng`` a ``np.random.Generator`` or None, ``obs`` holding ``prior_pose`` (7,); returns the
+    prior's (4, 4) T_world_object. ValueError for each, before the agent changes anything."""
+    check_reset_info(task, info)
+    if rng is not None and not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a np.random.Generator or None, got {type(rng)!r}")
+    if "prior_pose" not in obs:
+        raise ValueError(f"obs must contain 'prior_pose', got keys {sorted(obs)}")
+    return pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))

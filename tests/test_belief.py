@@ -142,8 +142,10 @@ def test_the_likelihood_cache_follows_resampling_and_moves(caster):
     b = PoseBelief(caster, SensorModel(), 150, translation_range=0.1, rotation_range=np.pi)
     rng = np.random.default_rng(7)
     b.reset(np.eye(4), rng)
-    rays = np.array([[0, 0, 0.5, 0, 0, -1.0], [0.5, 0.01, 0.02, -1, 0, 0], [0.01, 0.5, 0, 0, -1, 0],
-                     [-0.5, 0, 0.03, 1, 0, 0]])  # fmt: skip
+    rays = np.array(
+        [[0, 0, 0.5, 0, 0, -1.0], [0.5, 0.01, 0.02, -1, 0, 0], [0.01, 0.5, 0, 0, -1, 0]]
+        + [[-0.5, 0, 0.03, 1, 0, 0]]
+    )
     for ray in rays:
         hit, p = _touch_truth(caster, truth, ray, rng)
         b.update(ray, hit, p, np.zeros(3), rng)

@@ -73,8 +73,8 @@ def test_mode_jumps_leave_the_euler_uniform_prior_invariant(rot):
     the Euler box. Jumps that forget the |cos β| Jacobian drift β towards the Haar density."""
     rng = np.random.default_rng(3)
     half = np.array([0.05] * 3 + [rot] * 3)
-    kernel = MoveKernel(PRIOR, half, (np.zeros(3), principal_flips(rng.normal(size=(500, 3)))[1]),
-                        p_jump=1.0, screen=1)  # fmt: skip
+    axes = principal_flips(rng.normal(size=(500, 3)))[1]
+    kernel = MoveKernel(PRIOR, half, (np.zeros(3), axes), p_jump=1.0, screen=1)
     K = 3000
     theta = rng.uniform(-half, half, (K, 6))
     score = _gauss_score(PRIOR[:3, 3])
