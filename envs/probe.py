@@ -60,6 +60,7 @@ not batching: MuJoCo's own collision test of the tip against the hulls, on a scr
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 from collections.abc import Callable
@@ -246,28 +247,9 @@ class Probe:
         budget = int(4.0 * limit * (1 / s.probe_speed + 1 / s.approach_speed) / dt) + 1000
         if self._free is not None:
             self._free.reset()  # clears its warnings
-        state = {"steps": 0, "next_frame": 0.0 if on_frame is not None else math.inf}
-
-        def advance(n: int, collide: bool, settle: float = 0.0) -> None:
-            if on_frame is not None:
-                if data.time >= state["next_frame"] - 1e-9:
-                    on_frame()
-                    state["next_frame"] += frame_dt
-                n = min(n, max(1, int((state["next_frame"] - data.time) / dt + 1e-6)))
-            free = not collide and on_frame is None and self.skip_free_collisions and self._free
-            if free and settle:  # the rest of the retract (setpoint step ``settle`` m)
-                n = self._free.retract(data, settle, _SETTLE_TOL, budget - state["steps"])
-            elif free and n >= _FREE_MIN:
-                self._free.step(data, n)
-            else:
-                self._set_collisions(collide)
-                mujoco.mj_step(model, data, n)
-            state["steps"] += n
-            if state["steps"] > budget:
-                raise RuntimeError(
-                    f"touch did not finish in {budget} steps; MuJoCo warnings: {_warnings(data)}"
-                )
-
+        state = {"steps": 0, "budget": budget, "on_frame": on_frame, "frame_dt": frame_dt}
+        state["next_frame"] = 0.0 if on_frame is not None else math.inf
+        advance = functools.partial(self._advance, state)
         try:
             peak, point, normal = self._approach(advance, search, windows)
             travel = self.physics.travel() - back if back else self.physics.travel()  # from origin
@@ -285,6 +267,32 @@ class Probe:
         return TouchResult(
             contact, point, normal, float(peak), travel, float(data.time), state["steps"]
         )
+
+    def _advance(self, state: dict, n: int, collide: bool, settle: float = 0.0) -> None:
+        """Runs ``n`` steps of a touch, fewer to stop at the next frame time (``state``: steps,
+        budget, on_frame, frame_dt, next_frame; counts the steps). ``settle`` (setpoint step, m):
+        the rest of the retract, in the free scene where it is used."""
+        model, data, on_frame = self.model, self.data, state["on_frame"]
+        dt = float(model.opt.timestep)
+        if on_frame is not None:
+            if data.time >= state["next_frame"] - 1e-9:
+                on_frame()
+                state["next_frame"] += state["frame_dt"]
+            n = min(n, max(1, int((state["next_frame"] - data.time) / dt + 1e-6)))
+        free = not collide and on_frame is None and self.skip_free_collisions and self._free
+        if free and settle:  # the rest of the retract (setpoint step ``settle`` m)
+            n = self._free.retract(data, settle, _SETTLE_TOL, state["budget"] - state["steps"])
+        elif free and n >= _FREE_MIN:
+            self._free.step(data, n)
+        else:
+            self._set_collisions(collide)
+            mujoco.mj_step(model, data, n)
+        state["steps"] += n
+        if state["steps"] > state["budget"]:
+            raise RuntimeError(
+                f"touch did not finish in {state['budget']} steps; "
+                f"MuJoCo warnings: {_warnings(data)}"
+            )
 
     def _set_collisions(self, on: bool) -> None:
         """MuJoCo's collision detection on or off (``mjDSBL_CONTACT``; off: no contact possible)."""

@@ -147,21 +147,48 @@ def _receive(proc, conn, job: Job) -> tuple[Job, list[dict]]:
     return payload[0]
 
 
+def _start_workers(ctx, n: int, settings: RolloutSettings, workers: list) -> None:
+    """Appends ``n`` spawned worker processes to ``workers`` as (process, the main process's end
+    of its pipe), each as soon as it started (so a failed start stops those already running)."""
+    for _ in range(n):
+        parent, child = ctx.Pipe()
+        proc = ctx.Process(target=_worker_main, args=(child, settings), daemon=True)
+        proc.start()
+        child.close()
+        workers.append((proc, parent))
+
+
+def _send_next(queue: deque, busy: dict, i: int, conn) -> None:
+    """The next queued job (if any) to worker ``i``, recorded in ``busy``."""
+    if queue:
+        busy[i] = queue.popleft()
+        conn.send(busy[i])
+
+
+def _stop_workers(workers: list, finished: bool) -> None:
+    """Idle workers of a finished batch get the stop message; otherwise (interrupted, failed)
+    they are terminated now. Then every worker is joined (killed after 10 s) and its pipe closed."""
+    for proc, conn in workers:
+        if finished and proc.is_alive():
+            conn.send(None)
+        else:  # interrupted or failed: stop the running episodes now
+            proc.terminate()
+    for proc, conn in workers:
+        proc.join(10)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
+        conn.close()
+
+
 def process(jobs: list[Job], config) -> Iterator[tuple[Job, list[dict]]]:
     ctx = multiprocessing.get_context("spawn")
     queue, workers, busy = deque(jobs), [], {}
     finished = False
     try:
-        for _ in range(min(config.workers, len(jobs))):
-            parent, child = ctx.Pipe()
-            proc = ctx.Process(target=_worker_main, args=(child, config.settings), daemon=True)
-            proc.start()
-            child.close()
-            workers.append((proc, parent))
+        _start_workers(ctx, min(config.workers, len(jobs)), config.settings, workers)
         for i, (_, conn) in enumerate(workers):
-            if queue:
-                busy[i] = queue.popleft()
-                conn.send(busy[i])
+            _send_next(queue, busy, i, conn)
         while busy:
             wait_any([workers[i][1] for i in busy] + [workers[i][0].sentinel for i in busy])
             for i in list(busy):
@@ -169,23 +196,11 @@ def process(jobs: list[Job], config) -> Iterator[tuple[Job, list[dict]]]:
                 if not (conn.poll() or not proc.is_alive()):
                     continue
                 result = _receive(proc, conn, busy.pop(i))
-                if queue:  # the next job first, so the worker is busy while we write
-                    busy[i] = queue.popleft()
-                    conn.send(busy[i])
+                _send_next(queue, busy, i, conn)  # first, so the worker is busy while we write
                 yield result
         finished = True
     finally:
-        for proc, conn in workers:
-            if finished and proc.is_alive():
-                conn.send(None)
-            else:  # interrupted or failed: stop the running episodes now
-                proc.terminate()
-        for proc, conn in workers:
-            proc.join(10)
-            if proc.is_alive():
-                proc.kill()
-                proc.join()
-            conn.close()
+        _stop_workers(workers, finished)
 
 
 def import_ray():
@@ -206,39 +221,52 @@ class _RayJobRunner(JobRunner):
         super().__init__(settings)
 
 
+def _init_ray(ray, config) -> bool:
+    """Connects to ``config.ray_address``, reuses an initialised Ray or starts a local one with
+    ``config.workers`` CPUs; True when this call started Ray (the caller shuts it down)."""
+    if ray.is_initialized():
+        return False
+    if config.ray_address:
+        ray.init(address=config.ray_address, log_to_driver=False)
+    else:
+        ray.init(num_cpus=config.workers, include_dashboard=False, log_to_driver=False)
+    return True
+
+
+def _ray_result(ray, ref, actor, job: Job, pending: dict) -> tuple[Job, list[dict]]:
+    """The result of the call ``ref`` (``job`` on ``actor``): WorkerDied naming the episodes
+    queued on the actor if it died, the episode's own exception if it raised."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayActorError as err:
+        lost = [job, *(j for a, j in pending.values() if a is actor)]
+        raise WorkerDied(lost, f"its Ray actor died ({err})") from err
+    except ray.exceptions.RayTaskError as err:
+        raise err.as_instanceof_cause() from None
+
+
 def ray_backend(jobs: list[Job], config) -> Iterator[tuple[Job, list[dict]]]:
     ray = import_ray()
-    started = not ray.is_initialized()
-    if started and config.ray_address:
-        ray.init(address=config.ray_address, log_to_driver=False)
-    elif started:
-        ray.init(num_cpus=config.workers, include_dashboard=False, log_to_driver=False)
+    started = _init_ray(ray, config)
     queue = deque(jobs)
     actor_cls = ray.remote(num_cpus=1)(_RayJobRunner)
     actors = [actor_cls.remote(config.settings) for _ in range(min(config.workers, len(jobs)))]
     pending: dict = {}  # ref -> (actor, job), in submission order
 
     def submit(actor) -> None:
-        job = queue.popleft()
-        pending[actor.run.remote(job)] = (actor, job)
+        if queue:
+            job = queue.popleft()
+            pending[actor.run.remote(job)] = (actor, job)
 
     try:
         for _ in range(RAY_IN_FLIGHT):
             for actor in actors:
-                if queue:
-                    submit(actor)
+                submit(actor)
         while pending:
             (ref,), _ = ray.wait(list(pending), num_returns=1)
             actor, job = pending.pop(ref)
-            try:
-                result = ray.get(ref)
-            except ray.exceptions.RayActorError as err:
-                lost = [job, *(j for a, j in pending.values() if a is actor)]
-                raise WorkerDied(lost, f"its Ray actor died ({err})") from err
-            except ray.exceptions.RayTaskError as err:
-                raise err.as_instanceof_cause() from None
-            if queue:
-                submit(actor)
+            result = _ray_result(ray, ref, actor, job, pending)
+            submit(actor)
             yield result
     finally:
         for actor in actors:
