@@ -167,9 +167,11 @@ class TactilePoseAPEnv(gymnasium.Env):
         """uint8 (height, width, 3) with ``render_mode="rgb_array"``, else None (base env's)."""
         return self.base_env.render()
 
-    def set_overlay(self, estimate=None, initial=None, rays=(), points=()) -> None:
+    def set_overlay(self, estimate=None, initial=None, rays=(), points=(), marks=()) -> None:
         """The base env's :meth:`~envs.tactile_pose_env.TactilePoseEnv.set_overlay`."""
-        self.base_env.set_overlay(estimate=estimate, initial=initial, rays=rays, points=points)
+        self.base_env.set_overlay(
+            estimate=estimate, initial=initial, rays=rays, points=points, marks=marks
+        )
 
     def set_frame_callback(self, callback, fps: float = 30.0) -> None:
         """The base env's :meth:`~envs.tactile_pose_env.TactilePoseEnv.set_frame_callback`."""

@@ -13,6 +13,12 @@ import numpy as np
 from envs._gl import gl_context
 from envs._mujoco import mujoco
 
+_NOT_IN_DEPTH = tuple(
+    int(f) for f in (mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_SHADOW)
+)
+"""Render flags :meth:`OffscreenRenderer.render_depth` turns off: the skybox is drawn behind
+everything and shadows only shade colours, so the depth buffer is the same without them."""
+
 
 class OffscreenRenderer:
     """Renders a model's scene offscreen to uint8 (height, width, 3) frames.
@@ -43,26 +49,55 @@ class OffscreenRenderer:
         self._mjr: mujoco.MjrContext | None = mujoco.MjrContext(model, font)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._mjr)
 
-    def update_scene(self, data: mujoco.MjData, camera: str) -> None:
-        """Fill :attr:`scene` with ``data``'s geoms seen from the model's camera ``camera``."""
+    def update_scene(
+        self, data: mujoco.MjData, camera: str, groups: tuple[int, ...] | None = None
+    ) -> None:
+        """Fill :attr:`scene` with ``data``'s geoms seen from the model's camera ``camera``;
+        ``groups``: the geom groups shown (None: MuJoCo's default, groups 0, 1 and 2)."""
         camera_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if camera_id < 0:
             raise ValueError(f"camera {camera!r} does not exist in the model")
         self._camera.fixedcamid = camera_id
+        option = self._option
+        if groups is not None:
+            option = mujoco.MjvOption()
+            option.geomgroup[:] = [int(g in groups) for g in range(len(option.geomgroup))]
         catmask = mujoco.mjtCatBit.mjCAT_ALL.value
-        mujoco.mjv_updateScene(
-            self.model, data, self._option, None, self._camera, catmask, self.scene
-        )
+        mujoco.mjv_updateScene(self.model, data, option, None, self._camera, catmask, self.scene)
 
     def render(self) -> np.ndarray:
         """(height, width, 3) uint8 frame of :attr:`scene`, first row at the top."""
+        pixels = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        self._draw(pixels, None)
+        return np.ascontiguousarray(pixels[::-1])  # OpenGL's rows start at the bottom
+
+    def render_depth(self, rows: slice | None = None, cols: slice | None = None) -> np.ndarray:
+        """Depth buffer of :attr:`scene` in [0, 1] (1: nothing drawn; non-linear, see
+        ``envs.frame_marks.linear_depth``), float32, first row at the top: the whole frame
+        (height, width), or the window ``rows`` x ``cols`` of it (slices of image rows and
+        columns, steps of 1), which reads fewer pixels."""
+        rows = slice(0, self.height) if rows is None else rows
+        cols = slice(0, self.width) if cols is None else cols
+        depth = np.empty((rows.stop - rows.start, cols.stop - cols.start), dtype=np.float32)
+        if depth.size:
+            gl_rows = self.height - rows.stop  # OpenGL's rows start at the bottom
+            rect = mujoco.MjrRect(cols.start, gl_rows, depth.shape[1], depth.shape[0])
+            saved = self.scene.flags.copy()
+            for flag in _NOT_IN_DEPTH:  # nothing of these reaches the depth buffer
+                self.scene.flags[flag] = 0
+            try:
+                self._draw(None, depth, rect)
+            finally:
+                self.scene.flags[:] = saved
+        return np.ascontiguousarray(depth[::-1])
+
+    def _draw(self, pixels: np.ndarray | None, depth: np.ndarray | None, rect=None) -> None:
+        """Renders the whole frame and reads ``rect`` (default: all of it) into the buffers."""
         if self._mjr is None:
             raise RuntimeError("render() after close()")
         self._context.make_current()
-        pixels = np.empty((self.height, self.width, 3), dtype=np.uint8)
         mujoco.mjr_render(self._rect, self.scene, self._mjr)
-        mujoco.mjr_readPixels(pixels, None, self._rect, self._mjr)
-        return np.ascontiguousarray(pixels[::-1])  # OpenGL's rows start at the bottom
+        mujoco.mjr_readPixels(pixels, depth, self._rect if rect is None else rect, self._mjr)
 
     def close(self) -> None:
         """Free the MuJoCo render context and the GL context (idempotent)."""

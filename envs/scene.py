@@ -9,8 +9,9 @@
   ``object/collision_NNN``, class ``collision``: group 3). The env places it at each episode's
   true pose by writing ``model.body_pos`` / ``model.body_quat`` (``envs.physics``).
 - ``ghost_estimate`` / ``ghost_initial``: mocap bodies with visual-only copies of the object mesh
-  for the overlays (green / blue, translucent; alpha 0 while hidden), each inflated a little
-  along its normals so that a ghost at the true pose does not z-fight with it (:func:`_add_ghosts`).
+  for the overlays (green / blue outlines, drawn from their own depth passes: geom groups 4 and 5,
+  which MuJoCo hides by default), each inflated a little along its normals so that the outline of
+  a ghost at the true pose lies just outside the red surface (:func:`_add_ghosts`).
 - ``probe/``: ``models/probe.xml`` attached on a mocap frame, the base, placed at the ray origin
   with its local +z along the ray (parked 0.22 m above the origin, pointing down, after a reset).
   The finger ``probe/finger`` slides on ``probe/slide`` (axis +z, travel in m), driven by the
@@ -43,8 +44,8 @@ from envs.object_mjcf import CONDIM, FRICTION, object_mjcf
 from envs.table import TABLE_HALF_SIZE, TABLE_HEIGHT, TABLE_RGBA
 
 OBJECT_RGBA = (0.85, 0.32, 0.28, 1.0)  # ground truth: red-ish (paper Fig. 1)
-ESTIMATE_RGBA = (0.15, 0.75, 0.25, 0.35)  # estimate ghost: green, translucent
-INITIAL_RGBA = (0.20, 0.35, 0.95, 0.3)  # initial (prior) ghost: blue, translucent
+ESTIMATE_RGBA = (0.10, 0.80, 0.20, 1.0)  # estimate ghost: green outline (envs.render)
+INITIAL_RGBA = (0.20, 0.35, 0.95, 1.0)  # initial (prior) ghost: blue outline
 CAMERAS = ("overview", "front", "side", "top")
 #: Offset (m) of each camera from the centre of the object's bounding cylinder.
 CAMERA_OFFSETS = {
@@ -59,6 +60,9 @@ _FRAMING_YAWS = 24
 #: Outward offset of each ghost's surface, as a fraction of the object's bounding-box diagonal.
 GHOST_OFFSETS = {"estimate": 0.004, "initial": 0.008}
 GHOSTS = ("estimate", "initial")
+#: Geom group of each ghost: groups MuJoCo hides by default (it shows 0-2), so a ghost is drawn
+#: only in its own depth pass, whose silhouette ``envs.render`` outlines.
+GHOST_GROUPS = {"estimate": 4, "initial": 5}
 
 _SHAFT_LENGTH = 0.2  # m, visual shaft behind the tip
 MODELS_DIR = pathlib.Path(__file__).resolve().parent / "models"
@@ -192,12 +196,12 @@ def ghost_mesh(path, offset: float) -> trimesh.Trimesh:
 
 
 def _add_ghosts(root, visual, visual_mesh_path) -> None:
-    """Mocap bodies ``ghost_<name>`` with translucent copies of the object mesh, hidden (alpha 0).
+    """Mocap bodies ``ghost_<name>`` with copies of the object mesh in the hidden group
+    :data:`GHOST_GROUPS` (``envs.render`` outlines their silhouettes).
 
     Each ghost is the visual mesh inflated along its normals (:data:`GHOST_OFFSETS`, a fraction of
-    the object's size): a ghost at the true pose is a thin shell just outside the red surface, not
-    coplanar with it, so the depth test never flickers between the two (z-fighting), and the
-    estimate and prior shells are apart too; red showing through a ghost means misalignment.
+    the object's size): the outline of a ghost at the true pose lies just outside the red
+    silhouette, and the estimate's and the prior's outlines are apart too.
     """
     bounds = trimesh.load(visual_mesh_path, force="mesh").bounds
     size = float(np.linalg.norm(bounds[1] - bounds[0]))
@@ -215,7 +219,8 @@ def _add_ghosts(root, visual, visual_mesh_path) -> None:
             dclass=visual,
             type="mesh",
             mesh=f"ghost_{ghost}_mesh",
-            rgba=(*rgba[:3], 0.0),  # hidden until set_overlay shows it
+            group=GHOST_GROUPS[ghost],
+            rgba=rgba,
         )
 
 

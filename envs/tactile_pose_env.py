@@ -350,16 +350,21 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             return None
         return self._renderer.render(self.data)
 
-    def set_overlay(self, estimate=None, initial=None, rays=(), points=()) -> None:
+    def set_overlay(self, estimate=None, initial=None, rays=(), points=(), marks=()) -> None:
         """Set what later ``render()`` calls draw over the scene (paper Fig. 1 colours).
 
         Args:
-            estimate: 4x4 T_world_object of the estimate, a green ghost; None hides it.
-            initial: 4x4 T_world_object of the initial estimate, a blue ghost; None hides it.
-            rays: iterable of (origin (3,), direction (3,)) pairs or (6,) arrays (m), blue segments.
+            estimate: 4x4 T_world_object of the estimate, a green outline; None hides it.
+            initial: 4x4 T_world_object of the initial estimate, a blue outline; None hides it.
+            rays: iterable of (origin (3,), direction (3,)) pairs or (6,) arrays (m), orange
+                segments.
             points: (N, 3) world points (m), e.g. the measured contacts, small black spheres.
+            marks: one (point (3,) m, hit bool) per touch, in order: a cyan ring at a hit's
+                contact, a magenta X at a miss's point, labelled with the touch number 1, 2, ...
         """
-        self._renderer.set_overlay(estimate=estimate, initial=initial, rays=rays, points=points)
+        self._renderer.set_overlay(
+            estimate=estimate, initial=initial, rays=rays, points=points, marks=marks
+        )
 
     def set_frame_callback(
         self, callback: Callable[[np.ndarray], None] | None, fps: float = 30.0

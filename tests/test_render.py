@@ -7,6 +7,8 @@ import pytest
 from _gl import require_gl
 
 import envs  # noqa: F401  (registers TactilePose-v0)
+from envs.frame_marks import project
+from envs.render import GHOST_RGB, HIT_RGB, MISS_RGB
 from envs.scene import OBJECT_BODY
 
 
@@ -140,8 +142,9 @@ def test_cameras_frame_the_object(name, task):
     e.close()
 
 
-def test_ghost_near_the_truth_does_not_z_fight(env):
-    """A ghost 0.2 mm / 0.1 deg off the truth covers it evenly: no red speckle pokes through."""
+def test_ghost_at_the_truth_is_an_opaque_outline_around_it(env):
+    """A ghost 0.2 mm / 0.1 deg off the truth is drawn as an outline in its own colour, exactly
+    (opaque, not blended), that rings the red object and leaves it red inside."""
     env.reset(seed=0)
     env.set_overlay()
     plain = env.render().astype(int)
@@ -152,8 +155,50 @@ def test_ghost_near_the_truth_does_not_z_fight(env):
     T[:3, 3] = (0.0002, -0.0001, 0.0001)
     T_true = np.eye(4)
     T_true[:3, :3] = env.data.xmat[env._object_body].reshape(3, 3)
+    T_true[:3, 3] = env.data.xpos[env._object_body]
     env.set_overlay(estimate=T_true @ T)
     ghost = env.render().astype(int)
     env.set_overlay()
+    green = np.all(ghost == GHOST_RGB["estimate"], axis=-1)
     still_red = (ghost[..., 0] > 150) & (ghost[..., 0] > ghost[..., 1] + 60)
-    assert red.sum() > 1000 and still_red[red].mean() < 0.01
+    assert red.sum() > 1000 and still_red[red].mean() > 0.8  # the truth shows through
+    rows, cols = np.flatnonzero(red.any(axis=1)), np.flatnonzero(red.any(axis=0))
+    ring = green[rows.min() - 6 : rows.max() + 7, cols.min() - 6 : cols.max() + 7]
+    assert green.sum() > 200 and ring.sum() == green.sum()  # all of it around the object
+    # its outermost pixels: on every side of the red silhouette
+    g_rows, g_cols = np.flatnonzero(green.any(axis=1)), np.flatnonzero(green.any(axis=0))
+    assert g_rows.min() < rows.min() and g_rows.max() > rows.max()
+    assert g_cols.min() < cols.min() and g_cols.max() > cols.max()
+
+
+def test_touch_marks_are_drawn_at_their_points(env):
+    """A hit is a cyan ring and a miss a magenta X, each at its point's projection."""
+    env.reset(seed=0)
+    env.set_overlay()
+    plain = env.render()
+    hit, miss = np.array([0.0, 0.0, 0.05]), np.array([0.0, 0.06, 0.0])
+    env.set_overlay(marks=[(hit, True), (miss, False)])
+    frame = env.render()
+    env.set_overlay()
+    cam = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_CAMERA, "overview")
+    xy, ahead = project(
+        np.stack([hit, miss]),
+        env.data.cam_xpos[cam],
+        env.data.cam_xmat[cam].reshape(3, 3),
+        float(env.model.cam_fovy[cam]),
+        (320, 240),
+    )
+    assert ahead.all()
+    for (x, y), rgb in zip(xy.round().astype(int), (HIT_RGB, MISS_RGB), strict=True):
+        assert 10 < x < 310 and 10 < y < 230
+        near = np.all(frame[y - 8 : y + 9, x - 8 : x + 9] == rgb, axis=-1)
+        assert near.sum() >= 8, (x, y, rgb)
+        assert np.all(frame == rgb, axis=-1).sum() == near.sum()  # nowhere else
+    assert not np.all(plain == HIT_RGB, axis=-1).any()
+
+
+def test_bad_marks_raise(env):
+    with pytest.raises(ValueError, match="mark"):
+        env.set_overlay(marks=[(np.zeros(2), True)])
+    with pytest.raises(ValueError, match="mark"):
+        env.set_overlay(marks=[(np.zeros(3), "yes")])

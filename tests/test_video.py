@@ -12,6 +12,7 @@ from _gl import require_gl
 
 from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
 from agents.harness.video import Annotator, check_frame_size
+from envs.render import HIT_RGB, MISS_RGB
 
 pytestmark = pytest.mark.slow
 
@@ -50,15 +51,20 @@ def test_render_episode_writes_moving_frames(gl, tmp_path):
 
     frames = read_frames(out)
     n, h, w, c = frames.shape
-    assert (h, w, c) == (240, 320, 3) and h % 16 == 0 and w % 16 == 0
+    band = Annotator(240).band  # the text band above the scene
+    assert (h, w, c) == (240 + band, 320, 3) and h % 16 == 0 and w % 16 == 0
     # stills: 2 holds at reset + 1 per touch + 3 at the end; motion frames come on top of those
     hold = round(0.3 * 20)  # frames per still: hold_s x fps
     assert n > (2 + touches + 2) * hold
     diffs = np.abs(np.diff(frames.astype(np.int16), axis=0)).reshape(n - 1, -1).max(axis=1)
     moving = np.count_nonzero(diffs > 40)  # beyond H.264 noise on a held still
     assert moving >= 2 * touches, f"only {moving} of {n} frames change"
-    # the text bar is drawn: the top rows are darker than the same rows of a plain render would be
-    assert frames[:, :10].mean() < frames[:, 60:].mean()
+    # the text band is drawn above the scene: dark, with light text
+    assert frames[:, :band].mean() < 80 < frames[:, band:].mean()
+    # the last still shows a mark per touch: cyan rings (hits) or magenta Xs (misses)
+    last = frames[-1, band:].astype(int)
+    marks = [np.abs(last - rgb).max(axis=-1) < 40 for rgb in (HIT_RGB, MISS_RGB)]
+    assert (marks[0] | marks[1]).sum() > 8 * touches  # ~40 px a mark at 240 rows, H.264 blurs
 
 
 def test_annotator_draws_text_and_checks_frames():
@@ -66,8 +72,10 @@ def test_annotator_draws_text_and_checks_frames():
     ann.text = "kl   touch 3/10   ADI 12.3 mm"
     frame = np.full((480, 640, 3), 255, np.uint8)
     out = ann(frame)
-    assert out.shape == frame.shape and out.dtype == np.uint8
-    assert out[:30].mean() < 200 and np.array_equal(out[100:], frame[100:])
+    assert ann.band % 16 == 0 and ann.band >= 2.3 * ann.size  # two lines, a macro block multiple
+    assert out.shape == (480 + ann.band, 640, 3) and out.dtype == np.uint8
+    assert out[: ann.band].mean() < 100 and out[: ann.band].max() > 200  # text on a dark band
+    assert np.array_equal(out[ann.band :], frame)  # the scene is not covered
     with pytest.raises(ValueError, match="uint8"):
         ann(np.zeros((4, 4, 3)))
 

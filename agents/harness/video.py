@@ -5,9 +5,12 @@ hooks) on a runner whose env renders (``render_mode="rgb_array"``) and writes an
 (imageio-ffmpeg, libx264 preset veryfast, yuv420p). Frames come from the env's frame callback every
 1/fps s of *simulated* time while the probe moves along the ray, so the motion is visible; after
 each touch the updated scene is held for ``hold_s``. The overlay (``env.unwrapped.set_overlay``)
-shows the chosen ray (blue), the contact points so far (black), the prior (blue ghost) and the
-current estimate (green ghost) over the true object (red, paper Fig. 1 colours). A text bar on every
-frame gives criterion, touch number and the current ADD and ADI.
+shows the chosen ray (orange), the contact points the agent uses (black), one numbered mark per
+touch (a cyan ring at a hit's true contact, a magenta X where a miss's ray passes closest to the
+prior position) and the outlines of the prior (blue) and the current estimate (green) around the
+true object (red, paper Fig. 1 colours). A text band added above every frame (:class:`Annotator`:
+the video is ``Annotator.band`` rows taller than the scene, and no text covers it) gives the
+criterion, the touch number, the hits and misses so far, the current ADD and ADI, and the legend.
 
 Render only in the main process of a program that never forks afterwards, or in children started
 with ``spawn`` (EGL + fork hangs); :mod:`agents.harness.batch` does the latter.
@@ -15,6 +18,7 @@ with ``spawn`` (EGL + fork hangs); :mod:`agents.harness.batch` does the latter.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -28,7 +32,8 @@ MACRO_BLOCK = 16
 """H.264 macro block: frame width and height must be multiples of it."""
 
 LEGEND = (
-    "red: true pose   blue ghost: prior   green ghost: estimate   blue line: ray   black: contacts"
+    "red: truth  green: estimate  blue: prior  orange: ray  cyan ring: hit  magenta x: miss  "
+    "black: contacts used"
 )
 
 
@@ -42,11 +47,11 @@ def check_frame_size(width: int, height: int) -> None:
 
 
 class Annotator:
-    """Draws a two-line text bar (status + colour legend) onto (H, W, 3) uint8 frames.
+    """Adds a two-line text band (status + colour legend) above (H, W, 3) uint8 frames.
 
-    The bar is a black band at 150/255 opacity with white text, rasterized with PIL once per text
-    and width (a multiply-add mask), then blended into each frame with numpy: the text changes once
-    per touch, the frames ~25 times per touch.
+    The band is :attr:`band` rows (a multiple of :data:`MACRO_BLOCK`, so a frame of a valid video
+    size stays one) of white text on dark grey, rasterized with PIL once per text and width: the
+    text changes once per touch, the frames ~25 times per touch.
     """
 
     def __init__(self, height: int) -> None:
@@ -55,44 +60,36 @@ class Annotator:
         self.size = max(10, height // 32)  # font px: 15 at 480 rows
         self.font = ImageFont.load_default(size=self.size)
         self.small = ImageFont.load_default(size=max(9, int(0.8 * self.size)))
+        #: rows of the band: two lines of text, rounded up to a multiple of MACRO_BLOCK
+        self.band = MACRO_BLOCK * math.ceil(2.6 * self.size / MACRO_BLOCK)
         self.text = ""
-        self._cache: tuple | None = None  # (text, width, keep (B, W, 1), add (B, W, 3))
+        self._cache: tuple | None = None  # (text, width, band (B, W, 3) uint8)
 
-    def _bar(self, width: int) -> tuple[np.ndarray, np.ndarray]:
-        """``keep`` (B, W, 1) and ``add`` (B, W, 3) float32: the bar's rows become
-        ``frame * keep + add`` (band, then text over it, each "over" composited)."""
+    def _band(self, width: int) -> np.ndarray:
+        """The band (B, W, 3) uint8 of the current text for frames ``width`` pixels wide."""
         from PIL import Image, ImageDraw
 
         if self._cache is not None and self._cache[:2] == (self.text, width):
-            return self._cache[2], self._cache[3]
-        bar = int(2.6 * self.size)
-        lines = (
-            (self.text, self.font, (8, 3), 255),
-            (LEGEND, self.small, (8, 4 + 1.3 * self.size), 220),
-        )
-        keep = np.full((bar, width, 1), 1.0 - 150.0 / 255.0, np.float32)  # the black band
-        add = np.zeros((bar, width, 3), np.float32)
-        for text, font, xy, grey in lines:
-            mask = Image.new("L", (width, bar), 0)
-            ImageDraw.Draw(mask).text(xy, text, font=font, fill=255)
-            m = np.asarray(mask, np.float32)[..., None] / 255.0  # text coverage
-            keep, add = keep * (1.0 - m), add * (1.0 - m) + grey * m
-        self._cache = (self.text, width, keep, add)
-        return keep, add
+            return self._cache[2]
+        image = Image.new("RGB", (width, self.band), (32, 32, 32))
+        draw = ImageDraw.Draw(image)
+        top = (self.band - 2.3 * self.size) / 2  # the two lines centred in the band
+        draw.text((8, top), self.text, font=self.font, fill=(255, 255, 255))
+        draw.text((8, top + 1.3 * self.size), LEGEND, font=self.small, fill=(220, 220, 220))
+        band = np.asarray(image, dtype=np.uint8)
+        self._cache = (self.text, width, band)
+        return band
 
     def __call__(self, frame: np.ndarray) -> np.ndarray:
+        """(H + band, W, 3) uint8: the band, then ``frame`` unchanged."""
         frame = np.asarray(frame)
         if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
             raise ValueError(f"frame must be (H, W, 3) uint8, got {frame.shape} {frame.dtype}")
-        keep, add = self._bar(frame.shape[1])
-        out = frame.copy()
-        rows = min(len(keep), len(out))
-        out[:rows] = np.clip(out[:rows] * keep[:rows] + add[:rows] + 0.5, 0, 255).astype(np.uint8)
-        return out
+        return np.concatenate([self._band(frame.shape[1]), frame], axis=0)
 
 
 class _VideoHooks:
-    """Episode hooks that keep the overlay and the text bar current and write held frames."""
+    """Episode hooks that keep the overlay and the text band current and write held frames."""
 
     def __init__(self, runner: EpisodeRunner, writer, spec: EpisodeSpec, hold_s: float) -> None:
         self.env = runner.env.unwrapped
@@ -104,6 +101,7 @@ class _VideoHooks:
         self.annotate = Annotator(runner.settings.height)
         self.prior = np.eye(4)
         self.ray = ()
+        self.marks: list[tuple[np.ndarray, bool]] = []  # (point (3,) m, hit) per touch so far
         self.adi = self.add = float("nan")
         self.frames = 0
 
@@ -113,15 +111,25 @@ class _VideoHooks:
         self.frames += 1
 
     def _status(self, touch: int, note: str = "") -> None:
+        hits = sum(hit for _, hit in self.marks)
         self.annotate.text = (
             f"{self.spec.criterion}   run {self.spec.run}   touch {touch}/{self.touches}   "
+            f"hits {hits}  misses {len(self.marks) - hits}   "
             f"ADD {1000 * self.add:.1f} mm   ADI {1000 * self.adi:.1f} mm{note}"
         )
 
-    def _still(self, agent: TactileAgent, n: int) -> None:
+    def _show(self, agent: TactileAgent) -> None:
+        """The overlay of the agent's current estimate, the ray and the touches so far."""
         self.env.set_overlay(
-            estimate=agent.estimate, initial=self.prior, rays=self.ray, points=_points(agent)
+            estimate=agent.estimate,
+            initial=self.prior,
+            rays=self.ray,
+            points=_points(agent),
+            marks=self.marks,
         )
+
+    def _still(self, agent: TactileAgent, n: int) -> None:
+        self._show(agent)
         frame = self.annotate(self.env.render())
         for _ in range(n):
             self.writer.append_data(frame)
@@ -133,23 +141,27 @@ class _VideoHooks:
         self.prior = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         T_gt = pose_to_matrix(np.asarray(info["object_pose"], dtype=np.float64))
         _, _, self.add, self.adi = self.runner.errors(T_gt, self.prior)
+        self.ray, self.marks = (), []
         self._status(0, "   (prior)")
-        self.ray = ()
         self._still(agent, 2 * self.hold)
 
     def before_touch(self, touch: int, action: np.ndarray, agent: TactileAgent) -> None:
         origin, direction = action[:3], action[3:] / np.linalg.norm(action[3:])
         self.ray = ((origin, direction),)
-        self.env.set_overlay(
-            estimate=agent.estimate, initial=self.prior, rays=self.ray, points=_points(agent)
-        )
+        self._show(agent)
         self._status(touch, "   probing...")
 
     def after_touch(
         self, touch: int, obs: dict, info: dict, agent: TactileAgent, row: dict
     ) -> None:
         self.add, self.adi = row["add_m"], row["adi_m"]
-        self._status(touch, "" if row["contact"] else "   (miss)")
+        (origin, direction), hit = self.ray[0], bool(row["contact"])
+        # a hit at its true contact; a miss where its ray passes closest to the prior position
+        # (where the approach ended can lie outside the frame)
+        along = max(0.0, float((self.prior[:3, 3] - origin) @ direction))
+        point = info["true_point"] if hit else origin + along * direction
+        self.marks.append((np.asarray(point, dtype=np.float64), hit))
+        self._status(touch, "" if hit else "   (miss)")
         self._still(agent, self.hold if touch < self.touches else 3 * self.hold)
 
 
