@@ -17,7 +17,7 @@ from agents import registry
 from agents.agent import InfoGainAgent, RandomAgent, TouchAgent
 from agents.base import AgentDiagnostics, BaseAgent, Decision, TactileAgent
 from agents.belief_agent import BeliefAgent
-from agents.config import belief_agent_kwargs, get_preset
+from agents.config import get_preset
 from agents.icp import IcpEstimator
 from agents.prior_agent import PriorAgent
 from agents.task import Task
@@ -36,16 +36,17 @@ baseline that touches nothing (:class:`PriorAgent`)."""
 
 
 def agent_settings(name: str, task: Task | dict | None = None, preset: str = "default") -> dict:
-    """The settings of agent ``name`` that follow from ``task`` (default: the default task):
-    for the paper agents the ``preset``'s (:mod:`agents.config`), for the belief agents the
-    sensor and the prior's support; none for ``prior``."""
+    """The settings of agent ``name`` that follow from ``task`` (default: the default task)
+    besides the task itself (its ``task`` argument, which the configs embed): for the paper
+    agents the ``preset``'s thresholds (:mod:`agents.config`); none for the belief agents (they
+    read the noise, the tip and the prior's support from the task) and for ``prior``."""
     task = Task() if task is None else Task.from_info(task)
     if name not in AGENT_NAMES:
         raise ValueError(f"agent name must be one of {AGENT_NAMES}, got {name!r}")
     if name == "prior":
         return {}
     if name in BELIEF_AGENTS:
-        return belief_agent_kwargs(task)
+        return {}
     return get_preset(preset).touch_agent_kwargs(task)
 
 

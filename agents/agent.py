@@ -83,7 +83,10 @@ class TouchAgent(Configured, BaseAgent):
         rng: the agent's only source of randomness (None: a fresh ``np.random.default_rng()``).
         config: the agent's settings (:class:`agents.config.TouchAgentConfig`; default: its
             defaults, the ``"default"`` preset at the paper's settings; :mod:`agents.config`
-            builds them from a preset and the env's settings).
+            builds them from a preset and the task).
+        task: the task the agent is told (``info["task"]`` or a :class:`agents.task.Task`):
+            the config's ``task``, so the filter's noise is the task's; checked at
+            :meth:`reset`. None: the config's task, not checked.
         **settings: fields of :class:`agents.config.TouchAgentConfig` replacing ``config``'s
             (e.g. ``hit_offset=0.0``); ValueError names an unknown one.
 
@@ -113,7 +116,7 @@ class TouchAgent(Configured, BaseAgent):
     ) -> None:
         super().__init__(object_mesh, rng, task, n_candidates)
         self.n_random_touches = check_count("n_random_touches", n_random_touches, 0)
-        self.config = TouchAgentConfig.from_kwargs(config, **settings)
+        self.config = TouchAgentConfig.from_kwargs(config, task=self.task, **settings)
         self._missed = False
         self.sampler = ray_sampler(self.mesh.bounds, self.task)  # above the table, if any
         self.caster = RayCaster(self.mesh)

@@ -63,7 +63,10 @@ class BeliefAgent(Configured, BaseAgent):
         rng: the agent's only source of randomness (None: a fresh generator).
         n_candidates: candidate rays per decision.
         config: the agent's settings (:class:`agents.config.BeliefAgentConfig`; default: its
-            defaults; the harness fills in the env's, :func:`agents.config.belief_agent_kwargs`).
+            defaults).
+        task: the task the agent is told (``info["task"]`` or a :class:`agents.task.Task`):
+            the config's ``task``, so its noise, tip radius and prior support are the task's;
+            checked at :meth:`reset`. None: the config's task, not checked.
         **settings: fields of :class:`agents.config.BeliefAgentConfig` replacing ``config``'s
             (e.g. ``n_hypotheses=200``); ValueError names an unknown one.
 
@@ -89,7 +92,7 @@ class BeliefAgent(Configured, BaseAgent):
         if choice not in CHOICES:
             raise ValueError(f"choice must be one of {CHOICES}, got {choice!r}")
         super().__init__(object_mesh, rng, task, n_candidates)
-        self.config = cfg = BeliefAgentConfig.from_kwargs(config, **settings)
+        self.config = cfg = BeliefAgentConfig.from_kwargs(config, task=self.task, **settings)
         self.table_prior = TablePrior.from_task(self.task)  # the table task's planar prior
         self.criterion = "mi" if choice == "mi" else "mi_random"
         self.choice = choice

@@ -18,29 +18,22 @@ per-axis range (the farthest rotation of an xyz Euler box of half width a is
 below 2a: 52° for a = 30°, 78° for 45°). With the paper's settings these are the values the
 agents used before presets existed (15 mm, 60°), so ``"default"`` rows are unchanged.
 
-The belief agents (``mi``, ``mi_random``, :class:`agents.belief_agent.BeliefAgent`) read the same
-env settings (noise, tip radius, the prior's support) and have no preset-specific knobs.
+Both configs embed the task (their ``task`` field, :class:`agents.task.Task`: one source) and read
+the noise, the tip radius and the prior's support from it (properties under the old field names,
+:data:`TASK_SETTINGS`). The belief agents (``mi``, ``mi_random``,
+:class:`agents.belief_agent.BeliefAgent`) have no preset-specific knobs.
 """
 
 from __future__ import annotations
 
 import inspect
 import numbers
-from dataclasses import asdict, dataclass, field, fields, replace
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field, fields, replace
 
 from agents.checks import bad_value, check_integers, check_reals
 from agents.table_prior import support_translation_range
-from agents.task import (
-    DEFAULT_NOISE_STD,
-    DEFAULT_PRIOR_ROTATION_RANGE_DEG,
-    DEFAULT_PRIOR_TRANSLATION_RANGE,
-    DEFAULT_TIP_RADIUS,
-)
+from agents.task import Task
 from tiqf import TIQF
-
-if TYPE_CHECKING:
-    from agents.task import Task
 
 MIN_INCIDENCE_COS = 0.3
 """cos θ below which a hit meets the surface too obliquely to count (θ > ~73° from the normal):
@@ -55,19 +48,62 @@ _TIQF_OWN_DEFAULTS = {
 }  # TIQF's own restart settings, replacing the agents' (paper preset)
 
 
+TASK_SETTINGS = {
+    "noise_std": "noise_std",
+    "tip_radius": "tip_radius",
+    "translation_range": "prior_translation_range",
+    "rotation_range_deg": "prior_rotation_range_deg",
+}
+"""Settings the agent configs read from their ``task`` (:class:`agents.task.Task`, the one
+source), by their old config names -> the Task field: they are properties of the configs now,
+and giving one as a setting is a ValueError saying to change the task instead."""
+
+
 class _Settings:
-    """``from_kwargs`` for the agents' configuration dataclasses."""
+    """``from_kwargs`` and the task's settings for the agents' configuration dataclasses (each
+    has a ``task`` field: the :class:`agents.task.Task` the agent is told)."""
+
+    def __new__(cls, *args, **kwargs):
+        check_no_task_settings(cls.__name__, kwargs)  # the advice, not a bare TypeError
+        return super().__new__(cls)
 
     @classmethod
     def from_kwargs(cls, config=None, **kwargs):
-        """``config`` (default: the defaults) with the fields in ``kwargs`` replaced; ValueError
-        naming any keyword that is not a field."""
+        """``config`` (default: the defaults) with the fields in ``kwargs`` replaced (``task``:
+        a Task or the env's ``info["task"]`` dict; None keeps the config's); ValueError naming
+        any keyword that is not a field."""
+        if "task" in kwargs and kwargs["task"] is None:
+            del kwargs["task"]
         names = {f.name for f in fields(cls)}
+        check_no_task_settings(cls.__name__, kwargs)
         unknown = sorted(set(kwargs) - names)
         if unknown:
             raise ValueError(f"unknown {cls.__name__} settings {unknown}; expected {sorted(names)}")
-        base = asdict(config) if config is not None else {}
+        base = {f.name: getattr(config, f.name) for f in fields(config)} if config else {}
+        if "task" in kwargs:
+            kwargs["task"] = Task.from_info(kwargs["task"])
         return cls(**(base | kwargs))
+
+    @property
+    def noise_std(self) -> float:
+        """Contact noise std per axis (m): the task's ``noise_std``."""
+        return self.task.noise_std
+
+    def _check_task(self) -> None:
+        if not isinstance(self.task, Task):
+            raise bad_value("task", self.task, "an agents.task.Task (Task.from_info(info['task']))")
+
+
+def check_no_task_settings(owner: str, settings) -> None:
+    """ValueError if ``settings`` (names) holds one of :data:`TASK_SETTINGS`: those are the
+    task's, changed by building with another task."""
+    given = sorted(set(settings) & set(TASK_SETTINGS))
+    if given:
+        advice = ", ".join(f"{TASK_SETTINGS[k]}=..." for k in given)
+        raise ValueError(
+            f"{given} of {owner} are settings of the task the agent is told (agents.task.Task): "
+            f"build it with task=dataclasses.replace(task, {advice}) (agent.replace(task=...))"
+        )
 
 
 class Configured:
@@ -91,6 +127,8 @@ class Configured:
                 f"{type(self).__name__}.config is fixed when the agent is built: use "
                 "agent = agent.replace(field=...)"
             )
+        if config is not None and name in TASK_SETTINGS and name not in self.__dict__:
+            check_no_task_settings(type(self).__name__, (name,))
         if config is not None and name not in self.__dict__ and name in _field_names(config):
             raise AttributeError(
                 f"{name!r} is a setting of {type(self).__name__}.config ({type(config).__name__}, "
@@ -107,9 +145,11 @@ class Configured:
         bound = inspect.signature(cls.__init__).bind(self, *args, **kwargs).arguments
         bound.pop("self")
         extra = bound.pop(_var_keyword(cls.__init__), {})
-        names = _field_names(self.config)
+        check_no_task_settings(cls.__name__, changes)
+        names = _field_names(self.config) - {"task"}  # the task: a constructor argument
         own = {k: v for k, v in changes.items() if k not in names}
-        unknown = sorted(set(own) - set(inspect.signature(cls.__init__).parameters) - {"self"})
+        params = set(inspect.signature(cls.__init__).parameters) | {"task"}  # every agent's
+        unknown = sorted(set(own) - params - {"self"})
         if unknown:
             raise ValueError(f"unknown {cls.__name__} settings {unknown}")
         config = replace(self.config, **{k: v for k, v in changes.items() if k in names})
@@ -133,7 +173,8 @@ class TouchAgentConfig(_Settings):
     and random-touch counts; the defaults are the ``"default"`` preset at the paper's settings.
 
     Attributes:
-        noise_std: contact noise (m per axis) assumed by the filter; ρ = 8σ² (tiqf.rho_from_noise).
+        task: the task the agent is told (:class:`agents.task.Task`); ``noise_std`` (a property)
+            is its contact noise (m per axis), the filter's ρ = 8σ² (tiqf.rho_from_noise).
         min_incidence_cos, hit_offset (m), random_after_miss: the safeguards against misses
             (:mod:`agents.agent`); 0, 0, False: none.
         free_space_margin: tolerance (m) of the free-space penalty
@@ -146,7 +187,7 @@ class TouchAgentConfig(_Settings):
         tiqf_kwargs: keyword arguments of :class:`tiqf.TIQF`, over :data:`DEFAULT_TIQF_KWARGS`.
     """
 
-    noise_std: float = DEFAULT_NOISE_STD
+    task: Task = field(default_factory=Task)
     min_incidence_cos: float = MIN_INCIDENCE_COS
     hit_offset: float = 0.01
     random_after_miss: bool = True
@@ -157,7 +198,8 @@ class TouchAgentConfig(_Settings):
     tiqf_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        check_reals(self, ("noise_std", "pose_inflation"), strict=True)
+        self._check_task()
+        check_reals(self, ("pose_inflation",), strict=True)
         check_reals(self, ("hit_offset",), strict=False)
         check_reals(self, ("free_space_margin", "prior_max_deg"), strict=True, none_ok=True)
         check_integers(self, {"pose_samples": 1})
@@ -176,14 +218,14 @@ class TouchAgentConfig(_Settings):
 class BeliefAgentConfig(_Settings):
     """Every setting of the belief agents (:class:`agents.belief_agent.BeliefAgent`) besides the
     choice rule and the candidate count; the defaults are the measured best at the paper's
-    settings (README, Current limits); the first four come from the env
-    (:func:`belief_agent_kwargs`).
+    settings (README, Current limits).
 
     Attributes:
-        noise_std: contact noise std per axis (m), as the env's ``noise_std``.
-        tip_radius: the probe tip's radius (m), as the env's ``tip_radius``.
-        translation_range, rotation_range_deg: the prior's support (m, deg per Euler axis), as the
-            env's ``prior_translation_range`` and ``prior_rotation_range_deg``.
+        task: the task the agent is told (:class:`agents.task.Task`); the properties
+            ``noise_std`` and ``tip_radius`` (m) are its, ``translation_range`` and
+            ``rotation_range_deg`` the prior's support derived from it (m, deg per Euler axis:
+            its ``prior_translation_range``, with the table's heights on the table task, and
+            ``prior_rotation_range_deg``).
         n_hypotheses: K, hypotheses of the belief; n_plan: hypotheses scored per decision;
             n_plan_search: the same before the first contact (a ray hits a few per cent of a
             wide prior's hypotheses, so P(contact) needs more of them).
@@ -208,10 +250,7 @@ class BeliefAgentConfig(_Settings):
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
     """
 
-    noise_std: float = DEFAULT_NOISE_STD
-    tip_radius: float = DEFAULT_TIP_RADIUS
-    translation_range: float = DEFAULT_PRIOR_TRANSLATION_RANGE
-    rotation_range_deg: float = DEFAULT_PRIOR_ROTATION_RANGE_DEG
+    task: Task = field(default_factory=Task)
     n_hypotheses: int = 500
     n_plan: int = 64
     n_plan_search: int = 256
@@ -242,8 +281,9 @@ class BeliefAgentConfig(_Settings):
                 "mode_search": 0,
             },
         )
-        check_reals(self, ("noise_std", "tip_radius", "plan_sigma"), strict=True)
-        check_reals(self, ("translation_range", "rotation_range_deg", "hit_offset"), strict=False)
+        self._check_task()
+        check_reals(self, ("plan_sigma",), strict=True)
+        check_reals(self, ("hit_offset",), strict=False)
         check_reals(self, ("confidence_radius",), strict=True)
         check_reals(self, ("normal_outlier", "converged_at"), strict=False)
         for name in ("normal_outlier", "converged_at"):
@@ -262,6 +302,23 @@ class BeliefAgentConfig(_Settings):
             raise bad_value("aim", self.aim, "'belief' or 'estimate'")
         if not isinstance(self.belief_kwargs, dict):
             raise bad_value("belief_kwargs", self.belief_kwargs, "a dict of PoseBelief arguments")
+
+    @property
+    def tip_radius(self) -> float:
+        """The probe tip's radius (m): the task's ``tip_radius``."""
+        return self.task.tip_radius
+
+    @property
+    def translation_range(self) -> float:
+        """The prior's translation support (m, ± per axis): the task's
+        ``prior_translation_range``, with the table's heights on the table task."""
+        return support_translation_range(self.task)
+
+    @property
+    def rotation_range_deg(self) -> float:
+        """The prior's rotation support (deg, ± per Euler axis): the task's
+        ``prior_rotation_range_deg``."""
+        return self.task.prior_rotation_range_deg
 
 
 @dataclass(frozen=True)
@@ -283,14 +340,14 @@ class Preset:
     consistency: bool
 
     def touch_agent_config(self, env: Task) -> TouchAgentConfig:
-        """The paper agents' :class:`TouchAgentConfig` for ``env``'s settings."""
-        return TouchAgentConfig(**self.touch_agent_kwargs(env))
+        """The paper agents' :class:`TouchAgentConfig` for the task ``env``."""
+        return TouchAgentConfig(task=env, **self.touch_agent_kwargs(env))
 
     def touch_agent_kwargs(self, env: Task) -> dict:
-        """The :class:`TouchAgentConfig` fields this preset sets for ``env``'s settings (keyword
-        arguments of :class:`agents.agent.TouchAgent`)."""
+        """The :class:`TouchAgentConfig` fields this preset derives from the task ``env``
+        (keyword arguments of :class:`agents.agent.TouchAgent`; the task itself is its own
+        argument)."""
         kwargs = {
-            "noise_std": env.noise_std,
             "min_incidence_cos": self.min_incidence_cos,
             "hit_offset": self.hit_offset,
             "random_after_miss": self.random_after_miss,
@@ -312,16 +369,6 @@ PRESETS = {
     "default": Preset("default", MIN_INCIDENCE_COS, 0.01, True, True),
 }
 """The named presets; ``"default"`` is what the agents do when nothing is said."""
-
-
-def belief_agent_kwargs(env: Task) -> dict:
-    """Keyword arguments of :class:`agents.belief_agent.BeliefAgent` for ``env``'s settings."""
-    return {
-        "noise_std": env.noise_std,
-        "tip_radius": env.tip_radius,
-        "translation_range": support_translation_range(env),  # the table's heights too
-        "rotation_range_deg": env.prior_rotation_range_deg,
-    }
 
 
 def get_preset(name: str) -> Preset:

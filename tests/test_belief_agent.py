@@ -8,6 +8,7 @@ import pytest
 from agents import BeliefAgent, make_agent
 from agents.harness.comparison import touches_to_stay
 from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings, run_seed
+from agents.task import Task
 from envs.objects import resolve_object
 
 MESH = resolve_object("bunny").reference_mesh
@@ -105,9 +106,9 @@ def test_confidence_is_reported_and_checked(mi_agent):
 
 
 def test_until_the_first_contact_mi_searches_with_axis_rays_inside_the_workspace():
-    settings = {"translation_range": 0.1, "rotation_range_deg": 180.0, "n_hypotheses": 60}
-    settings["search"] = "hit"
-    agent = make_agent("mi", MESH, np.random.default_rng(3), n_candidates=40, **settings)
+    task = Task(prior_translation_range=0.1, prior_rotation_range_deg=180.0)
+    settings = {"n_hypotheses": 60, "search": "hit"}
+    agent = make_agent("mi", MESH, np.random.default_rng(3), n_candidates=40, task=task, **settings)
     agent.reset({"prior_pose": np.array([0.45, -0.45, 0.0, 1.0, 0.0, 0.0, 0.0])})
     assert agent._searching()
     rays = agent._search_rays(200)

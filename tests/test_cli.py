@@ -109,7 +109,8 @@ def test_rollouts_cli_several_objects_and_the_paper_preset(tmp_path):
         assert cfg["settings"]["object"] == name and cfg["settings"]["preset"] == "paper"
         assert "Preset of the paper agents: `paper`" in (out / name / "summary.md").read_text()
         assert cfg["agent_kwargs"]["hit_offset"] == 0.0
-        assert cfg["belief_agent_kwargs"]["rotation_range_deg"] == 30.0
+        assert cfg["task"]["prior_rotation_range_deg"] == 30.0  # the task the agents embed
+        assert "task" not in cfg["belief_agent_kwargs"]
 
 
 def test_rollouts_help_lists_defaults_and_names():

@@ -6,9 +6,9 @@ import pytest
 
 from agents.config import (
     PRESETS,
+    TASK_SETTINGS,
     BeliefAgentConfig,
     TouchAgentConfig,
-    belief_agent_kwargs,
     get_preset,
 )
 from agents.harness.rollout import RolloutSettings
@@ -40,10 +40,10 @@ def test_harness_passes_env_settings_to_every_agent():
     assert s.env_kwargs()["tip_radius"] == 0.005
     mi = s.agent_kwargs("mi")
     task = Task.from_info(s.task_info())
-    fields = {"n_candidates": s.candidates, "confidence_metric": "add"}
-    assert mi == fields | belief_agent_kwargs(task)
+    assert mi == {"n_candidates": s.candidates, "confidence_metric": "add"}  # no task restated
     assert s.agent_kwargs("mi", symmetric=True)["confidence_metric"] == "adi"
-    assert mi["rotation_range_deg"] == 20.0 and mi["tip_radius"] == 0.005
+    cfg = BeliefAgentConfig(task=task)  # the agent's config reads them from the task
+    assert cfg.rotation_range_deg == 20.0 and cfg.tip_radius == 0.005
     assert s.agent_kwargs("kl")["hit_offset"] == 0.0
 
 
@@ -82,13 +82,15 @@ def test_touch_agent_config_is_the_one_place_for_settings():
 
 def test_belief_agent_config_takes_the_env_and_checks_every_field():
     env = EnvSettings(0.002, 0.005, 0.04, 20.0)
-    cfg = BeliefAgentConfig(**belief_agent_kwargs(env))
+    cfg = BeliefAgentConfig(task=env)
     assert (cfg.noise_std, cfg.tip_radius, cfg.translation_range, cfg.rotation_range_deg) == (
         0.002,
         0.005,
         0.04,
         20.0,
     )
+    assert BeliefAgentConfig.from_kwargs(task=env.to_dict()).task == env  # info["task"] too
+    assert BeliefAgentConfig.from_kwargs(cfg, task=None).task == env  # None keeps the config's
     assert BeliefAgentConfig.from_kwargs(cfg, n_plan=32).n_plan == 32
     with pytest.raises(ValueError, match="BeliefAgentConfig settings \\['n_moves'\\]"):
         BeliefAgentConfig.from_kwargs(n_moves=3)
@@ -97,10 +99,9 @@ def test_belief_agent_config_takes_the_env_and_checks_every_field():
         ("n_plan", 0),
         ("min_tiqf_points", 2),
         ("n_model_points", 2.5),
-        ("noise_std", 0.0),
         ("plan_sigma", float("inf")),
         ("hit_offset", -0.01),
-        ("rotation_range_deg", float("nan")),
+        ("task", {"noise_std": 0.002}),
         ("estimator", "median"),
         ("aim", "prior"),
         ("belief_kwargs", None),
@@ -120,7 +121,7 @@ def test_setting_a_config_field_on_an_agent_raises_instead_of_doing_nothing():
     from agents import make_agent
 
     mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.05)
-    for name, field in (("mi", "n_plan"), ("kl", "noise_std")):
+    for name, field in (("mi", "n_plan"), ("kl", "pose_samples")):
         agent = make_agent(name, mesh, np.random.default_rng(0), n_candidates=8)
         with pytest.raises(AttributeError, match=f"'{field}' is a setting of .*replace"):
             setattr(agent, field, 16)
@@ -134,9 +135,39 @@ def test_setting_a_config_field_on_an_agent_raises_instead_of_doing_nothing():
         assert agent.n_candidates == 7
         with pytest.raises(ValueError, match="unknown .* settings \\['bogus'\\]"):
             agent.replace(bogus=1)
-    kl = make_agent("kl", mesh, np.random.default_rng(0)).replace(noise_std=0.001)
+    kl = make_agent("kl", mesh, np.random.default_rng(0))
+    kl = kl.replace(task=dataclasses.replace(kl.task, noise_std=0.001))
     assert kl.filter.rho == pytest.approx(8e-6)  # read at construction: ρ = 8σ²
+    assert kl.task.noise_std == kl.config.noise_std == 0.001  # one source
     mi = make_agent("mi", mesh, np.random.default_rng(0)).replace(n_hypotheses=200)
     obs = {"prior_pose": np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])}
     mi.reset(obs)
     assert len(mi.belief.weights) == 200  # K read at construction
+
+
+@pytest.mark.parametrize("name", ["noise_std", "tip_radius", "translation_range"])
+def test_the_task_settings_are_the_tasks_with_advice_under_their_old_names(name):
+    """The configs embed the task: noise, tip and prior support are read from it, and giving
+    one under its old config name says how to change the task instead."""
+    import numpy as np
+    import trimesh
+
+    from agents import make_agent
+
+    task = Task(noise_std=0.002, tip_radius=0.005, prior_translation_range=0.04)
+    cfg = BeliefAgentConfig(task=task)
+    field = TASK_SETTINGS[name]
+    assert getattr(cfg, name) == getattr(task, field)
+    with pytest.raises(ValueError, match=rf"task=dataclasses.replace\(task, {field}=\.\.\.\)"):
+        BeliefAgentConfig.from_kwargs(**{name: 0.01})
+    mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.05)
+    agent = make_agent("mi", mesh, np.random.default_rng(0), task=task, n_candidates=8)
+    assert agent.config.task == agent.task == task  # one task: the agent's is its config's
+    for call in (
+        lambda: make_agent("mi", mesh, np.random.default_rng(0), **{name: 0.01}),
+        lambda: agent.replace(**{name: 0.01}),
+        lambda: setattr(agent, name, 0.01),
+    ):
+        with pytest.raises(ValueError, match="settings of the task"):
+            call()
+    assert TouchAgentConfig(task=task).noise_std == 0.002

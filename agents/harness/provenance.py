@@ -104,12 +104,15 @@ def _defaults(func) -> dict:
 
 def _full_kwargs(agent_cls, config_cls, kwargs: dict) -> dict:
     """Every argument an agent gets: its keyword defaults, ``kwargs``, and its configuration
-    dataclass expanded field by field (``config_cls`` with the fields in ``kwargs`` set)."""
+    dataclass expanded field by field (``config_cls`` with the fields in ``kwargs`` set), less
+    the task (the provenance's ``"task"``, which the configs embed)."""
     args = _defaults(agent_cls.__init__) | kwargs
-    names = {f.name for f in fields(config_cls)}
+    names = {f.name for f in fields(config_cls)} - {"task"}
     own = {k: args.pop(k) for k in list(args) if k in names}
     args.pop("rng", None)
-    return args | asdict(config_cls.from_kwargs(args.pop("config"), **own))
+    args.pop("task", None)
+    config = asdict(config_cls.from_kwargs(args.pop("config"), **own))
+    return args | {k: v for k, v in config.items() if k != "task"}
 
 
 def object_symmetry(asset) -> dict:
