@@ -13,9 +13,12 @@ from envs.object_mjcf import MJCF_FILE, object_mjcf
 from envs.objects import bundled_objects, resolve_object
 from envs.physics import ScenePhysics
 from envs.probe import Probe, ProbeSettings
-from envs.scene import MODELS_DIR, PROBE_TIP, SceneConfig, build_scene, compile_scene
+from envs.scene import GHOST_GROUPS, MODELS_DIR, PROBE_TIP, SceneConfig, build_scene, compile_scene
 
 OBJ = mujoco.mjtObj
+
+#: The overlay ghosts' visual geoms: in their own hidden groups (envs.scene.GHOST_GROUPS).
+GHOST_GEOM_GROUPS = {f"ghost_{n}_visual": g for n, g in GHOST_GROUPS.items()}
 
 
 def _compile_file(path) -> mujoco.MjModel:
@@ -76,7 +79,7 @@ def test_scene_classes_visual_group_2_collision_group_3(scene):
     for g in range(scene.ngeom):
         name = mujoco.mj_id2name(scene, OBJ.mjOBJ_GEOM, g)
         collides = bool(scene.geom_contype[g] or scene.geom_conaffinity[g])
-        assert scene.geom_group[g] == (3 if collides else 2), name
+        assert scene.geom_group[g] == (3 if collides else GHOST_GEOM_GROUPS.get(name, 2)), name
         if collides:  # one contact model for the tip and every hull
             np.testing.assert_array_equal(scene.geom_friction[g], [0.3, 0.005, 0.0001])
             np.testing.assert_array_equal(scene.geom_solref[g], [2 * scene.opt.timestep, 1.0])

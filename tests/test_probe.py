@@ -10,6 +10,7 @@ import trimesh
 from envs.objects import ObjectAsset, resolve_object
 from envs.probe import _GUARD, Probe, ProbeSettings
 from envs.scene import (
+    GHOST_GROUPS,
     OBJECT_BODY,
     PROBE_TIP,
     SceneConfig,
@@ -20,6 +21,9 @@ from envs.scene import (
 
 HALF = 0.05  # m, half side of the test cube
 RANGE = 0.05  # m, prior translation range per axis for the search-region tests
+
+#: The overlay ghosts' visual geoms: in their own hidden groups (envs.scene.GHOST_GROUPS).
+GHOST_GEOM_GROUPS = {f"ghost_{n}_visual": g for n, g in GHOST_GROUPS.items()}
 
 
 @pytest.fixture(scope="module")
@@ -277,7 +281,7 @@ def test_scene_parts_are_named_and_classed(box_probe):
     for i in range(model.ngeom):
         name = mujoco.mj_id2name(model, obj.mjOBJ_GEOM, i)
         collides = model.geom_contype[i] or model.geom_conaffinity[i]
-        assert model.geom_group[i] == (3 if collides else 2), name
+        assert model.geom_group[i] == (3 if collides else GHOST_GEOM_GROUPS.get(name, 2)), name
     colliding = {
         mujoco.mj_id2name(model, obj.mjOBJ_GEOM, i)
         for i in range(model.ngeom)
