@@ -99,7 +99,8 @@ def main(argv: list[str] | None = None) -> None:
         frame = video_still(videos[0], docs / "episode_frame.png").name
         still = (
             f"![episode frame](docs/demo/{frame}) *A frame of `videos/{videos[0].name}`: "
-            "truth red, prior blue, estimate green, the probe's ray blue, contacts black.*"
+            "truth red, estimate green and prior blue outlines, the probe's ray orange, a "
+            "numbered cyan ring per hit (magenta X per miss), the contacts the agent uses black.*"
         )
     readme = replace_block(args.readme.read_text(), results_block(args.run_dir, "docs/demo", still))
     if (args.answer / "summary.md").is_file():

@@ -195,6 +195,13 @@ def test_touch_marks_are_drawn_at_their_points(env):
         assert near.sum() >= 8, (x, y, rgb)
         assert np.all(frame == rgb, axis=-1).sum() == near.sum()  # nowhere else
     assert not np.all(plain == HIT_RGB, axis=-1).any()
+    # the projection agrees with MuJoCo's: a contact sphere drawn at ``hit`` is centred there
+    env.set_overlay(points=hit[None])
+    sphere = np.abs(env.render().astype(int) - plain).sum(axis=-1) > 60
+    env.set_overlay()
+    rows, cols = np.nonzero(sphere)
+    assert sphere.sum() > 10
+    np.testing.assert_allclose([cols.mean() + 0.5, rows.mean() + 0.5], xy[0], atol=1.5)
 
 
 def test_bad_marks_raise(env):
