@@ -10,7 +10,7 @@ export MUJOCO_GL ?= egl
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e ".[dev,ray,ycb]"
+	$(BIN)/pip install -q -e ".[dev,ray,ycb,arm]"
 	touch $(STAMP)
 
 demo: $(STAMP)

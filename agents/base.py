@@ -29,6 +29,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import trimesh
 
+from agents.candidates import reachable_choice
 from agents.observation import PointBounds, Touch, check_observation, point_bounds
 from agents.task import DEFAULT_NOISE_STD, Task, start_episode
 
@@ -116,6 +117,10 @@ class BaseAgent:
         last_decide_ms: wall time of the last :meth:`act`, ms.
         last_update_ms: wall time of the update in the last :meth:`observe`, ms; NaN when
             that touch updated nothing.
+        ray_filter: None (every ray can be made), or a callable (N, 6) rays -> (N,) bool that
+            says which rays can be made (the harness sets the arm env's ``reachable``); then
+            :meth:`act` takes the best candidate that passes
+            (:func:`agents.candidates.reachable_choice`).
     """
 
     requires_action = False
@@ -144,6 +149,7 @@ class BaseAgent:
         self.last_decision: Decision | None = None
         self.last_decide_ms = float("nan")
         self.last_update_ms = float("nan")
+        self.ray_filter = None
 
     # ------------------------------------------------------------------ episode protocol
     def reset(
@@ -173,6 +179,16 @@ class BaseAgent:
         self._require_reset()
         start = time.perf_counter()
         decision = self._decide()
+        if self.ray_filter is not None:
+            chosen = reachable_choice(
+                decision.candidates,
+                decision.scores,
+                decision.chosen,
+                decision.points,
+                self.ray_filter,
+                self.rng,
+            )
+            decision = dataclasses.replace(decision, chosen=chosen)
         ms = 1e3 * (time.perf_counter() - start)
         self.last_decide_ms = ms
         self.last_decision = dataclasses.replace(decision, decide_ms=ms)

@@ -232,3 +232,46 @@ class BoxRaySampler:
         enter = np.maximum(t_near.max(axis=1), 0.0)  # (n,)
         leave = t_far.min(axis=1)
         return np.where(enter < leave, enter, np.inf)
+
+
+REACHABLE_CHUNK = 16
+"""Candidates asked about at a time by :func:`reachable_choice` (most rays are settled by the
+first few: the filter is an IK solve per ray)."""
+
+
+def reachable_choice(
+    candidates: np.ndarray,
+    scores: np.ndarray,
+    chosen: int,
+    hits: np.ndarray | None,
+    ray_filter,
+    rng: np.random.Generator,
+) -> int:
+    """The index of the ray to take when only the rays that ``ray_filter`` accepts can be made.
+
+    ``ray_filter`` maps rays (N, 6) to (N,) bool (e.g. the arm env's ``reachable``). The agent's
+    own choice ``chosen`` stands if it passes (nothing changes, nothing drawn). Else the
+    candidates are asked in order of score (highest first), among equal scores those with a
+    predicted contact (``hits`` (C, 3), finite rows) first, ties in a random order from
+    ``rng``: the best-scored ray that passes, or for a random choice (all scores -inf) a random
+    passing ray that would hit. If none passes, ``chosen`` stands.
+
+    Args:
+        candidates: (C, 6) rays [origin world m, unit direction].
+        scores: (C,) the choice rule's scores (-inf where not scored).
+        chosen: the agent's choice, an index into ``candidates``.
+        hits: (C, 3) hypothetical contacts (NaN = miss), or None.
+        ray_filter: callable (N, 6) -> (N,) bool.
+        rng: the agent's generator.
+    """
+    if bool(np.asarray(ray_filter(candidates[chosen : chosen + 1]))[0]):
+        return chosen
+    hit = np.zeros(len(candidates)) if hits is None else np.isfinite(hits[:, 0]).astype(float)
+    order = np.lexsort((rng.random(len(candidates)), -hit, -np.asarray(scores, dtype=float)))
+    order = order[order != chosen]
+    for start in range(0, len(order), REACHABLE_CHUNK):
+        block = order[start : start + REACHABLE_CHUNK]
+        ok = np.asarray(ray_filter(candidates[block]), dtype=bool)
+        if ok.any():
+            return int(block[np.argmax(ok)])
+    return chosen

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable
 
@@ -275,7 +276,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self._touches = 0
         zeros = np.zeros(3)
         info = self._info(None, 0.0, 0.0)
-        info["task"] = dict(self.task_info)
+        info["task"] = copy.deepcopy(self.task_info)  # new nested dicts (the table's) each time
         return self._obs(False, zeros, zeros, 0.0), info
 
     def _check_geometry(self, tip_radius: float, standoff: float) -> None:

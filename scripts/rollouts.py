@@ -53,7 +53,7 @@ from agents.harness.batch import (  # noqa: E402
 )
 from agents.harness.cli import Parser  # noqa: E402
 from agents.harness.objects_batch import execute_objects, prepare_objects  # noqa: E402
-from agents.harness.rollout import RolloutSettings  # noqa: E402
+from agents.harness.rollout import ENV_IDS, RolloutSettings  # noqa: E402
 from envs.tasks import DEFAULT_TASK, TASKS  # noqa: E402
 from envs.ycb import OBJECT_SETS, expand_object_sets  # noqa: E402
 
@@ -122,7 +122,15 @@ def _parser() -> Parser:
 
 
 def _add_task_arguments(p: Parser) -> None:
-    """The task and the settings that override it (env kwargs)."""
+    """The env, the task and the settings that override it (env kwargs)."""
+    p.add_argument(
+        "--env",
+        choices=ENV_IDS,
+        default=ENV_IDS[0],
+        help="TactilePose-v0 = the floating probe; TactilePoseArm-v0 = the probe on a Kinova "
+        "JACO arm beside the table (the 'arm' extra; use with --task table): results.csv's "
+        "reachable and arm_contact columns",
+    )
     p.add_argument(
         "--task",
         choices=sorted(TASKS),
@@ -163,6 +171,7 @@ def _plan(args: argparse.Namespace):
     if not objects:
         raise ValueError(f"--object {args.object!r}: expected one or more object names")
     settings = RolloutSettings(
+        env=args.env,
         object=objects[0],
         task=args.task,
         noise_std=args.noise_std,

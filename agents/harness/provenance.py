@@ -169,15 +169,17 @@ def describe_object_and_defaults(settings: RolloutSettings, criteria: tuple = ()
     import gymnasium
 
     import envs  # noqa: F401  (registers TactilePose-v0)
+    from envs.tactile_pose_env import TactilePoseEnv
 
     kwargs = settings.env_kwargs(render=False)
-    env = gymnasium.make("TactilePose-v0", **kwargs)
+    env = gymnasium.make(settings.env, **kwargs)
     try:
         try_user_agents(env, tuple(criteria))
         diameter = object_diameter(env.unwrapped.object_mesh.vertices)
         symmetry = object_symmetry(env.unwrapped.asset)
         content = object_sha256(env.unwrapped.asset)
-        env_args = _defaults(type(env.unwrapped).__init__) | kwargs
+        defaults = _defaults(TactilePoseEnv.__init__) | _defaults(type(env.unwrapped).__init__)
+        env_args = defaults | kwargs
     finally:
         env.close()
     agent_args = _full_kwargs(TouchAgent, TouchAgentConfig, settings.agent_kwargs("random"))

@@ -48,6 +48,8 @@ CSV_COLUMNS = (
     "icp_adi_m",
     "rot_nees",
     "converged",
+    "reachable",
+    "arm_contact",
 )
 """Columns of ``results.csv``, in order: the design's columns (``rot_err_deg`` taken modulo the
 object's declared symmetry, ``meta.json``; ADD and ADI both kept), the ICP baseline extras, then
@@ -55,7 +57,12 @@ object's declared symmetry, ``meta.json``; ADD and ADI both kept), the ICP basel
 rotation vector log(R̂ᵀ R), R the truth modulo the object's symmetry, P the agent's covariance
 of it; 3 on average when consistent), and
 ``converged``: 1 if the agent says it is sure of its estimate (``agent.converged``), 0 if not,
-NaN for agents that say nothing."""
+NaN for agents that say nothing; ``reachable`` and ``arm_contact`` (0/1): the env's
+``info["reachable"]`` and ``info["arm_contact"]`` (``TactilePoseArm-v0``; 1 and 0 for an env
+without an arm)."""
+
+ENV_IDS = ("TactilePose-v0", "TactilePoseArm-v0")
+"""The envs the harness runs (``envs``)."""
 
 METRIC_POINTS_SEED = 0
 """Seed of the surface samples used by ADD/ADI (fixed: identical in every process and episode)."""
@@ -66,6 +73,9 @@ class RolloutSettings:
     """Everything an episode needs besides its criterion and seed.
 
     Attributes:
+        env: the Gymnasium id of the env: ``TactilePose-v0`` (the floating probe) or
+            ``TactilePoseArm-v0`` (the probe on an arm; the agents then take only the rays it
+            can reach, ``agents.base.BaseAgent.ray_filter``).
         object: bundled object name or path to a mesh file (the env's ``object``).
         task: the env's named task (``paper``, ``standard``, ``wide``, ``global``;
             ``envs.tasks``): where the truth is drawn and the prior's ranges.
@@ -86,6 +96,7 @@ class RolloutSettings:
     (:meth:`task_info` gives the same dict without an env).
     """
 
+    env: str = "TactilePose-v0"
     object: str = "bunny"
     task: str = "standard"
     noise_std: float = DEFAULT_NOISE_STD
@@ -105,6 +116,8 @@ class RolloutSettings:
         positive = ("touches", "candidates", "n_metric_points", "width", "height")
         check_integers(self, dict.fromkeys(positive, 1) | {"n_random_touches": 0})
         check_reals(self, ("noise_std", "fps"), strict=True)  # m, frames per s
+        if self.env not in ENV_IDS:
+            raise ValueError(f"env={self.env!r}: expected one of {', '.join(ENV_IDS)}")
         get_preset(self.preset)
         Task.from_info(self.task_info())  # validates the task, its ranges and the tip radius
 
@@ -112,7 +125,7 @@ class RolloutSettings:
         return asdict(self)
 
     def env_kwargs(self, render: bool = False) -> dict:
-        """Keyword arguments of ``gymnasium.make("TactilePose-v0", ...)`` for these settings."""
+        """Keyword arguments of ``gymnasium.make(self.env, ...)`` for these settings."""
         return {
             "object": self.object,
             "task": self.task,
@@ -268,7 +281,8 @@ class EpisodeRunner:
         from envs.symmetry import symmetry_args
 
         self.settings = settings
-        self.env = gymnasium.make("TactilePose-v0", **settings.env_kwargs(render))
+        self.env = gymnasium.make(settings.env, **settings.env_kwargs(render))
+        self._ray_filter = getattr(self.env.unwrapped, "reachable", None)  # the arm's, or None
         self.mesh = self.env.unwrapped.object_mesh
         self.metric_points = metric_points(self.mesh, settings.n_metric_points)
         self._metric_tree = cKDTree(self.metric_points)  # ADI queries, built once
@@ -323,6 +337,7 @@ class EpisodeRunner:
         if spec.criterion in AGENT_NAMES:  # built once per runner, the episode's rng at reset
             agent = self.agent(spec.criterion, rng, info["task"])
             agent.reset(obs, info, rng=rng)
+            agent.ray_filter = self._ray_filter
         else:  # a user's agent (agents.registry): built per episode with the episode's rng
             agent = make_agent(spec.criterion, self.mesh, rng, task=info["task"])
             agent.reset(obs, info)
@@ -361,6 +376,8 @@ class EpisodeRunner:
                 "icp_adi_m": icp_adi,
                 "rot_nees": rotation_nees(agent, T_gt, self._symmetry_args),
                 "converged": _converged(agent),
+                "reachable": int(info.get("reachable", True)),
+                "arm_contact": int(info.get("arm_contact", False)),
             }
             rows.append(row)
             if hooks is not None:

@@ -1,0 +1,158 @@
+"""TactilePoseArm-v0: the probe on the JACO arm (envs/arm_env.py, envs/arm_ik.py)."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import envs  # noqa: F401  (registers the envs)
+
+pytest.importorskip("mink")
+
+# The far side of the table, pointing back at the arm: the wrist would be ~1.2 m from the
+# shoulder (the JACO reaches ~0.9 m, plus the 0.26 m tool).
+FAR_RAY = np.array([0.45, 0.0, 0.1, -1.0, 0.0, 0.0])
+UNDER_TABLE_RAY = np.array([0.0, 0.0, -0.2, 0.0, 0.0, 1.0])  # the table is in the way
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = gymnasium.make("TactilePoseArm-v0")
+    yield e
+    e.close()
+
+
+def _rays_at_object(pose: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, 6) rays from 0.2 m around the object's position (upper half) aimed at it."""
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    u[:, 2] = np.abs(u[:, 2])
+    origin = pose[:3] + 0.2 * u
+    return np.hstack([origin, -u])
+
+
+def test_registered_with_the_table_task(env):
+    obs, info = env.reset(seed=0)
+    assert info["task"]["name"] == "table"
+    assert info["reachable"] is True and info["arm_contact"] is False
+    assert env.unwrapped.arm_configuration.shape == (6,)
+
+
+def test_check_env_passes():
+    e = gymnasium.make("TactilePoseArm-v0")
+    check_env(e.unwrapped)
+    e.close()
+
+
+def test_unreachable_ray_is_a_step_without_a_touch(env):
+    env.reset(seed=1)
+    before = env.unwrapped.arm_configuration
+    for ray in (FAR_RAY, UNDER_TABLE_RAY):
+        assert not env.unwrapped.reachable(ray[None])[0]
+        obs, reward, terminated, truncated, info = env.step(ray)
+        assert info["reachable"] is False and obs["contact"] == 0
+        assert info["travel"] == 0.0 and info["sim_time"] == 0.0 and reward == 0.0
+        assert "true_point" not in info
+    assert np.array_equal(env.unwrapped.arm_configuration, before)  # the arm stayed
+    assert info["touches"] == 2
+
+
+def test_reachable_rays_touch_the_object(env):
+    obs, info = env.reset(seed=2)
+    rays = _rays_at_object(info["object_pose"], 40, np.random.default_rng(0))
+    ok = env.unwrapped.reachable(rays)
+    assert 0 < ok.sum() < len(rays)  # the arm reaches one side of the object, not the other
+    contacts = 0
+    for _ in range(5):  # each from where the last left the arm
+        ray = rays[np.argmax(env.unwrapped.reachable(rays))]
+        obs, _, _, _, info = env.step(ray)
+        assert info["reachable"] or info["arm_contact"]
+        contacts += int(obs["contact"])
+    assert contacts >= 3
+
+
+def test_tool_pose_of_the_solution_is_on_the_ray(env):
+    env.reset(seed=3)
+    arm = env.unwrapped.arm
+    ray = np.array([-0.1, 0.05, 0.25, 0.3, -0.1, -1.0])
+    direction = ray[3:] / np.linalg.norm(ray[3:])
+    q = arm.solve(ray[:3], direction)
+    assert q is not None
+    point, axis = arm.tool_pose(q)
+    assert np.linalg.norm(point - ray[:3]) <= 1e-3
+    assert math.acos(min(1.0, axis @ direction)) <= math.radians(0.6)
+    lower, upper = env.unwrapped.arm_scene.lower, env.unwrapped.arm_scene.upper
+    assert np.all(q >= lower - 1e-9) and np.all(q <= upper + 1e-9)
+
+
+def test_reachable_agrees_with_step(env):
+    """step's info["reachable"] is reachable() asked just before, unless the object got in the
+    way of the arm (arm_contact)."""
+    obs, info = env.reset(seed=4)
+    rng = np.random.default_rng(1)
+    rays = np.vstack([_rays_at_object(info["object_pose"], 30, rng), _sampled(env, 20, rng)])
+    agree = 0
+    for ray in rays:
+        predicted = bool(env.unwrapped.reachable(ray[None])[0])
+        _, _, _, truncated, info = env.step(ray)
+        if info["arm_contact"]:
+            assert not info["reachable"]
+        else:
+            assert info["reachable"] == predicted
+            agree += 1
+        if truncated:
+            env.reset(seed=5)
+    assert agree >= 40
+
+
+def _sampled(env, n: int, rng: np.random.Generator) -> np.ndarray:
+    low, high = env.action_space.low, env.action_space.high
+    return rng.uniform(low, high, (n, 6))
+
+
+def test_sampled_actions_step(env):
+    env.action_space.seed(0)
+    env.reset(seed=6)
+    for i in range(1000):
+        _, reward, _, truncated, info = env.step(env.action_space.sample())
+        assert reward <= 0.0 and isinstance(info["reachable"], bool)
+        if truncated:
+            env.reset(seed=6 + i)
+
+
+def test_deepcopy_continues_with_the_arm(env):
+    obs, info = env.reset(seed=7)
+    rays = _rays_at_object(info["object_pose"], 20, np.random.default_rng(2))
+    env.step(rays[np.argmax(env.unwrapped.reachable(rays))])
+    twin = copy.deepcopy(env)
+    assert np.array_equal(twin.unwrapped.arm_configuration, env.unwrapped.arm_configuration)
+    for ray in rays[:6]:
+        a, b = env.step(ray), twin.step(ray)
+        assert a[4]["reachable"] == b[4]["reachable"]
+        np.testing.assert_array_equal(a[0]["point"], b[0]["point"])
+    twin.close()
+
+
+def test_reachable_refuses_bad_rays(env):
+    with pytest.raises(ValueError, match="expected"):
+        env.unwrapped.reachable(np.zeros(6))
+    with pytest.raises(ValueError, match="direction"):
+        env.unwrapped.reachable(np.zeros((1, 6)))
+
+
+@pytest.mark.slow
+def test_ten_thousand_sampled_actions_step():
+    e = gymnasium.make("TactilePoseArm-v0", max_episode_steps=10**4)
+    e.action_space.seed(1)
+    e.reset(seed=0)
+    reachable = 0
+    for _ in range(10**4):
+        info = e.step(e.action_space.sample())[4]
+        reachable += info["reachable"]
+    assert reachable > 0
+    e.close()
