@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import copy
+import csv
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -13,6 +17,8 @@ from gymnasium.utils.env_checker import check_env
 import envs  # noqa: F401  (registers the envs)
 
 pytest.importorskip("mink")
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # The far side of the table, pointing back at the arm: the wrist would be ~1.2 m from the
 # shoulder (the JACO reaches ~0.9 m, plus the 0.26 m tool).
@@ -156,3 +162,22 @@ def test_ten_thousand_sampled_actions_step():
         reachable += info["reachable"]
     assert reachable > 0
     e.close()
+
+
+@pytest.mark.slow
+def test_rollouts_on_the_arm_write_reachable_and_arm_contact(tmp_path):
+    out = tmp_path / "arm"
+    cmd = [sys.executable, str(ROOT / "scripts" / "rollouts.py"), "--env", "TactilePoseArm-v0"]
+    cmd += ["--task", "table", "--criteria", "prior,mi", "--runs", "2", "--touches", "4"]
+    cmd += ["--workers", "1", "--videos", "0", "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    with open(out / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * 2 * 4
+    assert {r["reachable"] for r in rows} <= {"0", "1"}
+    assert {r["arm_contact"] for r in rows} <= {"0", "1"}
+    mi = [r for r in rows if r["criterion"] == "mi"]
+    assert sum(r["reachable"] == "1" for r in mi) >= 6  # mi takes the rays the arm reaches
+    prior = [r for r in rows if r["criterion"] == "prior"]
+    assert all(r["contact"] == "0" for r in prior)

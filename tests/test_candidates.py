@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from agents.candidates import BoxRaySampler
+from agents.candidates import BoxRaySampler, reachable_choice
 
 BOUNDS = np.array([[-0.08, -0.05, 0.0], [0.06, 0.05, 0.03]])  # unequal faces, off-centre box
 HALF = 0.5 * (BOUNDS[1] - BOUNDS[0])
@@ -172,3 +172,60 @@ def test_sample_at_places_one_ray_per_pose_through_its_box():
     assert hits.all()  # every ray passes through a face of its box: the box itself
     edge = RayCaster(mesh).robust_hits_object_frame(o_obj, d_obj, 0.02, 0.0)
     assert 0 < edge.sum() < 40  # 2 cm sideways leaves the 4-6 cm faces for some rays
+
+
+def _filter_from(mask):
+    """A ray filter that passes the rays whose first coordinate is the index of a True."""
+    calls = []
+
+    def ray_filter(rays):
+        calls.append(len(rays))
+        return mask[rays[:, 0].astype(int)]
+
+    return ray_filter, calls
+
+
+def _indexed_rays(n):
+    rays = np.zeros((n, 6))
+    rays[:, 0], rays[:, 5] = np.arange(n), 1.0
+    return rays
+
+
+def test_reachable_choice_keeps_a_reachable_choice_and_draws_nothing():
+    rays, rng = _indexed_rays(50), np.random.default_rng(0)
+    ray_filter, calls = _filter_from(np.ones(50, bool))
+    state = rng.bit_generator.state
+    assert reachable_choice(rays, np.arange(50.0), 7, None, ray_filter, rng) == 7
+    assert calls == [1] and rng.bit_generator.state == state
+
+
+def test_reachable_choice_takes_the_best_scored_reachable_ray():
+    mask = np.zeros(50, bool)
+    mask[[3, 20, 41]] = True
+    scores = np.arange(50.0)  # 49 is best; the best reachable is 41
+    ray_filter, _ = _filter_from(mask)
+    choice = reachable_choice(
+        _indexed_rays(50), scores, 49, None, ray_filter, np.random.default_rng(0)
+    )
+    assert choice == 41
+
+
+def test_reachable_choice_of_a_random_choice_prefers_predicted_hits():
+    mask = np.zeros(40, bool)
+    mask[[5, 30]] = True
+    hits = np.full((40, 3), np.nan)
+    hits[30] = 0.0  # only ray 30 is predicted to hit
+    ray_filter, _ = _filter_from(mask)
+    scores = np.full(40, -np.inf)
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        assert reachable_choice(_indexed_rays(40), scores, 0, hits, ray_filter, rng) == 30
+
+
+def test_reachable_choice_keeps_the_choice_when_nothing_is_reachable():
+    ray_filter, _ = _filter_from(np.zeros(20, bool))
+    scores = np.arange(20.0)
+    assert (
+        reachable_choice(_indexed_rays(20), scores, 4, None, ray_filter, np.random.default_rng(0))
+        == 4
+    )
