@@ -82,6 +82,8 @@ class ArmKinematics:
         self._limits = [mink.ConfigurationLimit(m)]
         self._seeds, self._tree = self._seed_library()
         self._cache: dict[bytes, np.ndarray | None] = {}
+        self._is_object = np.zeros(m.ngeom, dtype=bool)  # (ngeom,) the object's hulls
+        self._is_object[list(scene.object_geoms)] = True
         ready = self.solve(*_READY_RAY)
         if ready is None:
             raise RuntimeError("the arm cannot reach its rest pose")
@@ -167,12 +169,10 @@ class ArmKinematics:
             d.qpos[s.qpos_adr] = q0 + (k / PATH_CHECKS) * (q1 - q0)
             mujoco.mj_kinematics(m, d)
             mujoco.mj_collision(m, d)
-            for c in d.contact[: d.ncon]:
-                pair = (c.geom1, c.geom2)
-                if any(g in s.object_geoms for g in pair):
-                    hit_object = hit_object or objects
-                else:
-                    static = True  # arm-arm or arm-table (the bits allow no other pair)
+            if d.ncon:
+                on_object = self._is_object[d.contact.geom[: d.ncon]].any(axis=1)  # (ncon,)
+                hit_object = hit_object or (objects and bool(on_object.any()))
+                static = static or not on_object.all()  # arm-arm or arm-table (the bits)
             if static or hit_object:
                 break
         return static, hit_object

@@ -4,6 +4,8 @@
 
 Sections (each a module beside this script; targets from the issues):
   env     physical touches/s on one core with the bunny (>= 500/s), 640x480 frames/s (>= 30)
+  arm     TactilePoseArm-v0 touches/s on one core, kinematic approach, reachable candidate rays
+          (>= 200/s), and the share of IK, path check and guarded move in a step
   tiqf    TIQF update at 5/15/30 points (<= 2 ms), lookahead of 1000 candidates (<= 2 ms),
           and trimesh ICP on the same points, time and ADI side by side
   agents  decision with 1000 candidates after 30 touches (<= 5 ms), every agent
@@ -34,7 +36,7 @@ from tqdm import tqdm  # noqa: E402
 from agents.harness import provenance  # noqa: E402
 from agents.harness.cli import Parser  # noqa: E402
 
-SECTIONS = ("env", "tiqf", "agents", "table", "belief", "soak")
+SECTIONS = ("env", "arm", "tiqf", "agents", "table", "belief", "soak")
 
 
 def _section(name: str) -> dict:
@@ -42,6 +44,10 @@ def _section(name: str) -> dict:
         import _bench_env
 
         return _bench_env.run()
+    if name == "arm":
+        import _bench_arm
+
+        return _bench_arm.run()
     if name == "tiqf":
         import _bench_tiqf
 

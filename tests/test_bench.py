@@ -27,6 +27,17 @@ def test_env_touches_report_rates_and_contacts():
     assert r["contact_to_surface_m"]["max"] < 0.01
 
 
+def test_arm_touches_report_rates_and_their_split():
+    pytest.importorskip("mink")
+    import _bench_arm
+
+    r = _bench_arm.bench_arm(n_touches=40)
+    assert r["touches"] == 40 and r["touches_per_s"] > 0
+    assert 0.0 < r["reachable_fraction_of_candidates"] < 1.0
+    assert sum(r["share_of_wall"].values()) <= 1.0
+    assert r["contact_fraction"] > 0.3
+
+
 def test_tiqf_section_reports_updates_lookahead_and_accuracy():
     import _bench_tiqf
 

@@ -12,7 +12,8 @@ pytestmark = pytest.mark.slow
 HELP = {
     "rollouts.py": "(default: 500)",
     "render_episode.py": "(default: 640)",
-    "bench.py": "(default: env,tiqf,agents,table,belief,soak)",
+    "bench.py": "(default: env,arm,tiqf,agents,table,belief,soak)",
+    "_bench_arm.py": "usage: _bench_arm.py",
     "fuzz.py": "(default: 10000)",
     "_bench_env.py": "usage: _bench_env.py",
     "_bench_soak.py": "usage: _bench_soak.py",
