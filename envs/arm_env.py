@@ -22,15 +22,17 @@ class TactilePoseArmEnv(TactilePoseEnv):
     1. inverse kinematics (mink, ``envs.arm_ik``) puts the tool point, where the probe's base
        and tip are at travel 0, at the ray origin with the tool's axis along the ray (within
        1 mm and 0.6 deg; the probe itself is placed exactly on the ray);
-    2. the joint path from the arm's previous configuration (the rest pose after a reset) to
-       that solution is checked at 8 configurations with MuJoCo's collision detection: a link
-       or the tool meeting the arm itself, the table or the object stops it;
+    2. the joint path from the arm's rest pose to that solution is checked at 8 configurations
+       with MuJoCo's collision detection: a link or the tool meeting the arm itself, the table
+       or the object stops it;
     3. with both, the arm holds that configuration while the finger moves along the ray on its
-       linear stage (the guarded move of ``envs.probe``, unchanged) and retracts.
+       linear stage (the guarded move of ``envs.probe``, unchanged) and retracts; then the arm
+       goes back to rest the way it came.
 
-    A ray without an IK solution (out of reach, a joint limit) or with a path that meets
-    something is a step without a touch: no contact, force 0, `travel` 0, `sim_time` 0 (reward
-    0), and the step counts (the TimeLimit sees it); the arm stays where it was.
+    The arm's moves are kinematic: they take no simulated time (`sim_time` is the touch's, as
+    in ``TactilePose-v0``). A ray without an IK solution (out of reach, a joint limit) or with a
+    path that meets something is a step without a touch: no contact, force 0, `travel` 0,
+    `sim_time` 0 (reward 0), and the step counts (the TimeLimit sees it).
 
     ## Info
     That of ``TactilePose-v0`` plus `reachable` (bool: the arm got to the ray's start and the
@@ -39,12 +41,12 @@ class TactilePoseArmEnv(TactilePoseEnv):
     still and the object is fixed, so a link meets the object or the table only on the path.
 
     ## Reachability
-    ``reachable(rays)`` answers, for (N, 6) rays, what step 1 and 2 decide from the arm's
-    kinematics alone, from the arm's current configuration, with the table and the arm's own
-    links but not the object (its true pose is unknown to the robot). So ``reachable`` in a
-    step's info equals ``reachable([action])[0]`` asked just before it unless `arm_contact`.
-    IK solutions are a function of the ray alone (cached; ``envs.arm_ik``), so the answer does
-    not depend on what was asked before.
+    ``reachable(rays)`` answers, for (N, 6) rays, what steps 1 and 2 decide from the arm's
+    kinematics alone, with the table and the arm's own links but not the object (its true pose
+    is unknown to the robot). So ``reachable`` in a step's info equals ``reachable([action])[0]``
+    unless `arm_contact`. The answer is a function of the ray alone (IK from a fixed seed
+    library, the path from rest; ``envs.arm_ik``): not of the episode, nor of what was asked
+    or touched before.
 
     ## Arguments
     Those of ``TactilePose-v0``, with ``task="table"`` by default.
@@ -65,7 +67,8 @@ class TactilePoseArmEnv(TactilePoseEnv):
 
     @property
     def arm_configuration(self) -> np.ndarray:
-        """(6,) the arm's joint angles now (rad)."""
+        """(6,) the arm's joint angles (rad) at the start of the last touch (rest after a reset
+        and while no touch was made)."""
         return self._arm_q.copy()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -77,7 +80,7 @@ class TactilePoseArmEnv(TactilePoseEnv):
 
     def step(self, action):
         origin, direction = validate_action(action)
-        plan = self.arm.plan(self._arm_q, origin, direction, objects=True)
+        plan = self.arm.plan(origin, direction, objects=True)
         if not plan.reachable:
             self._touches += 1
             self.np_random.normal(0.0, self.noise_std, 3)  # drawn every step: one stream
@@ -91,17 +94,16 @@ class TactilePoseArmEnv(TactilePoseEnv):
         return obs, reward, terminated, truncated, info
 
     def reachable(self, rays) -> np.ndarray:
-        """(N,) bool: whether the arm, from its current configuration, can reach the start of
-        each of ``rays`` (N, 6) (origin m, direction; as actions), from its kinematics only (IK,
-        joint limits, its own links and the table; not the object). ValueError for rays that
-        are not valid actions."""
+        """(N,) bool: whether the arm can reach the start of each of ``rays`` (N, 6) (origin m,
+        direction; as actions), from its kinematics only (IK, joint limits, its own links and
+        the table; not the object). ValueError for rays that are not valid actions."""
         r = np.asarray(rays)
         if r.ndim != 2 or r.shape[1] != 6:
             raise ValueError(f"rays of shape {r.shape}: expected (N, 6) (origin, direction)")
         out = np.zeros(len(r), dtype=bool)
         for i, ray in enumerate(r):
             origin, direction = validate_action(ray)
-            out[i] = self.arm.plan(self._arm_q, origin, direction, objects=False).reachable
+            out[i] = self.arm.plan(origin, direction, objects=False).reachable
         return out
 
     def __getstate__(self) -> dict:

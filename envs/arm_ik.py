@@ -13,13 +13,20 @@ within :data:`ANGLE_TOL` of d; it fails after :data:`MAX_ITERATIONS` iterations 
 error has stopped falling (less than 10 % in 4 iterations: a joint limit or the edge of the
 workspace). The solution is a function of the ray alone (cached by the ray's bytes).
 
-*Path.* The arm moves from its previous configuration q0 to the solution q1 in joint space: the
-continuous joints by the shorter way round (q1 is shifted by multiples of 2 pi), the path
-q(s) = q0 + s (q1 - q0), checked at s = 1/K, ..., 1 (K = :data:`PATH_CHECKS`) with MuJoCo's
-collision detection (``mj_kinematics`` + ``mj_collision`` on a scratch ``MjData``) for contacts
-of an arm geom (links and tool) with another arm geom, the table or the object. The limited
-joints' ranges are convex, so the path stays within them. The tool point then holds the ray's
-start while the probe's finger moves along the ray (``envs.probe``).
+*Path.* The arm moves from its rest configuration q0 (:attr:`ArmKinematics.ready`: the tool
+0.35 m above the table, pointing down) to the solution q1 in joint space: the continuous joints
+by the shorter way round (q1 is shifted by multiples of 2 pi), the path q(s) = q0 + s (q1 - q0),
+checked at s = 1/K, ..., 1 (K = :data:`PATH_CHECKS`) with MuJoCo's collision detection
+(``mj_kinematics`` + ``mj_collision`` on a scratch ``MjData``) for contacts of an arm geom
+(links and tool) with another arm geom, the table or the object. The limited joints' ranges are
+convex, so the path stays within them. The tool point then holds the ray's start while the
+probe's finger moves along the ray (``envs.probe``), and after the touch the arm goes back to
+rest the way it came (the same checked path). So whether a ray can be made is a function of the
+ray alone (and of the object, for the object check), not of the touches before it. Measured on
+600 reachable candidate rays each of the bunny, the sugar box and the mug (``scripts/
+_bench_arm.py``): a path straight from the previous touch's configuration met the object in
+0.3 % of the steps and its own links or the table in 8-13 %, where the filter, asked from the
+rest pose, had passed them; through the rest pose, 0 and 0.
 """
 
 from __future__ import annotations
@@ -58,8 +65,8 @@ class ArmPlan:
     """The arm's move to a ray's start.
 
     Attributes:
-        reachable: an IK solution exists and the path to it meets neither the arm itself nor the
-            table nor the object.
+        reachable: an IK solution exists and the path to it from rest meets neither the arm
+            itself nor the table nor (when checked) the object.
         arm_contact: the path met the object (only when the object is checked).
         q: (6,) joint angles at the ray's start (rad), or None without a solution.
     """
@@ -177,15 +184,15 @@ class ArmKinematics:
                 break
         return static, hit_object
 
-    def plan(self, q0: np.ndarray, origin, direction, objects: bool = True) -> ArmPlan:
-        """The move from ``q0`` (6,) rad to the start of the ray (``origin`` (3,) m, unit
+    def plan(self, origin, direction, objects: bool = True) -> ArmPlan:
+        """The move from rest (:attr:`ready`) to the start of the ray (``origin`` (3,) m, unit
         ``direction`` (3,)); ``objects``: check the object too (the env's step), else only what
         the arm knows of itself (the table and its own links)."""
         q = self.solve(origin, direction)
         if q is None:
             return ArmPlan(False, False, None)
-        q = self.nearest_turn(q0, q)
-        static, hit_object = self.path_contacts(q0, q, objects)
+        q = self.nearest_turn(self.ready, q)
+        static, hit_object = self.path_contacts(self.ready, q, objects)
         return ArmPlan(not (static or hit_object), hit_object, q)
 
     def nearest_turn(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:

@@ -17,9 +17,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import gymnasium  # noqa: E402
 import numpy as np  # noqa: E402
+from _bench_env import face_rays  # noqa: E402
 
 import envs  # noqa: E402,F401  (registers the envs)
-from _bench_env import face_rays  # noqa: E402
 from tiqf.quaternion import pose_to_matrix  # noqa: E402
 
 

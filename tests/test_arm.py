@@ -116,6 +116,20 @@ def test_reachable_agrees_with_step(env):
     assert agree >= 40
 
 
+def test_reachable_is_a_function_of_the_ray(env):
+    obs, info = env.reset(seed=8)
+    rays = _rays_at_object(info["object_pose"], 30, np.random.default_rng(3))
+    first = env.unwrapped.reachable(rays)
+    for ray in rays[first][:3]:
+        env.step(ray)
+    env.unwrapped.arm._cache.clear()  # solved afresh, after other touches
+    np.testing.assert_array_equal(env.unwrapped.reachable(rays[::-1])[::-1], first)
+    other = gymnasium.make("TactilePoseArm-v0", object="block")  # another object, same arm
+    other.reset(seed=9)
+    np.testing.assert_array_equal(other.unwrapped.reachable(rays), first)
+    other.close()
+
+
 def _sampled(env, n: int, rng: np.random.Generator) -> np.ndarray:
     low, high = env.action_space.low, env.action_space.high
     return rng.uniform(low, high, (n, 6))
