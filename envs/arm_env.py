@@ -7,7 +7,14 @@ import numpy as np
 from envs.actions import validate_action
 from envs.arm_ik import ArmKinematics
 from envs.arm_model import ArmScene
+from envs.arm_visual import ArmVisual, add_arm_visuals
+from envs.scene import _look_at_quat
 from envs.tactile_pose_env import TactilePoseEnv
+
+#: The ``overview`` camera of the arm env: position and target (world m, for the object at the
+#: origin; it moves with the object as the others do) and field of view (deg): the arm and the
+#: table in view.
+OVERVIEW = ((0.55, -1.05, 0.75), (-0.2, 0.0, 0.1), 45.0)
 
 
 class TactilePoseArmEnv(TactilePoseEnv):
@@ -48,6 +55,11 @@ class TactilePoseArmEnv(TactilePoseEnv):
     library, the path from rest; ``envs.arm_ik``): not of the episode, nor of what was asked
     or touched before.
 
+    ## Rendering
+    As ``TactilePose-v0``, with the arm drawn (``envs.arm_visual``) at the start of the last
+    touch (at rest after a reset); the ``overview`` camera frames the arm and the table
+    (:data:`OVERVIEW`), the others the object.
+
     ## Arguments
     Those of ``TactilePose-v0``, with ``task="table"`` by default.
 
@@ -56,11 +68,30 @@ class TactilePoseArmEnv(TactilePoseEnv):
     """
 
     def __init__(self, object: str = "bunny", task: str = "table", **kwargs):
-        super().__init__(object=object, task=task, **kwargs)
-        self.arm_scene = ArmScene(self.asset, self.stable is not None, self.probe.tip_radius)
+        super().__init__(object=object, task=task, **kwargs)  # builds self.arm_scene too
         self.arm = ArmKinematics(self.arm_scene)
+        self._visual = ArmVisual(self.arm_scene, self.model)
+        self._set_overview_camera()
         self._arm_q = self.arm.ready.copy()
         self._place_arm_object()
+        self._visual.show(self._arm_q, self.data)
+
+    def _scene_roots(self, config):
+        """The touch scenes with the arm's visual copies (``envs.arm_visual``)."""
+        scene, free = super()._scene_roots(config)
+        self.arm_scene = ArmScene(self.asset, config.table, config.tip_radius)
+        add_arm_visuals(scene, self.arm_scene)
+        add_arm_visuals(free, self.arm_scene, geoms=False)
+        return scene, free
+
+    def _set_overview_camera(self) -> None:
+        """Point the ``overview`` camera at the arm and the table (:data:`OVERVIEW`)."""
+        cam = self.model.camera("overview").id
+        position, target, fovy = (np.asarray(v, dtype=float) for v in OVERVIEW)
+        self.model.cam_pos[cam] = position
+        self.model.cam_quat[cam] = _look_at_quat(position, target)
+        self.model.cam_fovy[cam] = fovy
+        self._camera_pos = self.model.cam_pos.copy()
 
     def _place_arm_object(self) -> None:
         self.arm_scene.set_object_pose(self._pose[:3], self._pose[3:])
@@ -75,6 +106,7 @@ class TactilePoseArmEnv(TactilePoseEnv):
         obs, info = super().reset(seed=seed, options=options)
         self._place_arm_object()
         self._arm_q = self.arm.ready.copy()
+        self._visual.show(self._arm_q, self.data)
         info.update(reachable=True, arm_contact=False)
         return obs, info
 
@@ -89,6 +121,7 @@ class TactilePoseArmEnv(TactilePoseEnv):
             info.update(reachable=False, arm_contact=bool(plan.arm_contact))
             return self._obs(False, zeros, zeros, 0.0), -0.0, False, False, info
         self._arm_q = plan.q
+        self._visual.show(plan.q, self.data)  # drawn at the touch (the touch resets to it)
         obs, reward, terminated, truncated, info = super().step(action)
         info.update(reachable=True, arm_contact=False)
         return obs, reward, terminated, truncated, info
@@ -115,3 +148,4 @@ class TactilePoseArmEnv(TactilePoseEnv):
         super().__setstate__(state)
         self._arm_q = np.array(state["arm_q"], dtype=np.float64)
         self._place_arm_object()
+        self._visual.show(self._arm_q, self.data)

@@ -243,9 +243,10 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             framing="uniform" if self.stable else self.task.truth_orientation,
             table=self.stable is not None,
         )
-        self.model = compile_scene(build_scene(self.asset, config))
+        scene, free_scene = self._scene_roots(config)
+        self.model = compile_scene(scene)
         self.data = mujoco.MjData(self.model)
-        free = compile_scene(build_free_scene(config))  # the probe alone: contact-free steps
+        free = compile_scene(free_scene)  # the probe alone: contact-free steps
         self.probe = Probe(self.model, self.data, settings, free)
         self._object_body = self.probe.physics.object_body
         self._check_geometry(float(tip_radius), float(standoff))
@@ -278,6 +279,11 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         info = self._info(None, 0.0, 0.0)
         info["task"] = copy.deepcopy(self.task_info)  # new nested dicts (the table's) each time
         return self._obs(False, zeros, zeros, 0.0), info
+
+    def _scene_roots(self, config: SceneConfig) -> tuple:
+        """The MJCF roots of the scene and of the probe-only scene (``envs.scene``); a subclass
+        may add to both (the same mocap bodies in each: ``envs.free_space``)."""
+        return build_scene(self.asset, config), build_free_scene(config)
 
     def _check_geometry(self, tip_radius: float, standoff: float) -> None:
         """The bounds from the object's size: ``envs.env_args.check_geometry`` with r_obj, the

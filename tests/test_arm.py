@@ -195,3 +195,38 @@ def test_rollouts_on_the_arm_write_reachable_and_arm_contact(tmp_path):
     assert sum(r["reachable"] == "1" for r in mi) >= 6  # mi takes the rays the arm reaches
     prior = [r for r in rows if r["criterion"] == "prior"]
     assert all(r["contact"] == "0" for r in prior)
+
+
+def test_the_arm_is_drawn_where_it_touched():
+    from _gl import require_gl
+
+    require_gl()
+    e = gymnasium.make("TactilePoseArm-v0", render_mode="rgb_array", width=160, height=120)
+    obs, info = e.reset(seed=10)
+    rest = e.render()
+    rays = _rays_at_object(info["object_pose"], 20, np.random.default_rng(4))
+    ray = rays[np.argmax(e.unwrapped.reachable(rays))]
+    obs, _, _, _, info = e.step(ray)
+    assert info["reachable"]
+    moved = e.render()
+    assert rest.shape == (120, 160, 3) and rest.std() > 10.0
+    assert np.mean(np.any(rest != moved, axis=2)) > 0.01  # the arm went to the ray's start
+    e.close()
+
+
+def test_the_arm_visuals_change_no_touch():
+    """The visual copies (mocap bodies without contact) leave the touch bit for bit."""
+    from envs.probe import Probe
+
+    arm = gymnasium.make("TactilePoseArm-v0").unwrapped
+    plain = gymnasium.make("TactilePose-v0", task="table").unwrapped
+    _, info = arm.reset(seed=11)
+    plain.reset(seed=11)
+    assert isinstance(plain.probe, Probe) and arm.probe.skip_free_collisions
+    rays = _rays_at_object(info["object_pose"], 20, np.random.default_rng(5))
+    for ray in rays[arm.reachable(rays)][:4]:
+        a, b = arm.step(ray), plain.step(ray)
+        np.testing.assert_array_equal(a[0]["point"], b[0]["point"])
+        assert a[4]["sim_time"] == b[4]["sim_time"]
+    arm.close()
+    plain.close()
