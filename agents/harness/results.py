@@ -65,8 +65,6 @@ METRICS = (
     "update_ms",
     "rot_nees",
     "converged",
-    "reachable",
-    "arm_contact",
 )
 ICP_METRICS = ("icp_pos_err_m", "icp_rot_err_deg", "icp_add_m", "icp_adi_m")
 
