@@ -22,11 +22,8 @@ checked at s = 1/K, ..., 1 (K = :data:`PATH_CHECKS`) with MuJoCo's collision det
 convex, so the path stays within them. The tool point then holds the ray's start while the
 probe's finger moves along the ray (``envs.probe``), and after the touch the arm goes back to
 rest the way it came (the same checked path). So whether a ray can be made is a function of the
-ray alone (and of the object, for the object check), not of the touches before it. Measured on
-600 reachable candidate rays each of the bunny, the sugar box and the mug (``scripts/
-_bench_arm.py``): a path straight from the previous touch's configuration met the object in
-0.3 % of the steps and its own links or the table in 8-13 %, where the filter, asked from the
-rest pose, had passed them; through the rest pose, 0 and 0.
+ray alone (and of the object, for the object check), not of the touches before it (the README's
+arm section says what paths straight from the previous touch's configuration did).
 """
 
 from __future__ import annotations
@@ -158,7 +155,9 @@ class ArmKinematics:
             gap = float(np.linalg.norm(pos - origin))  # m
             angle = math.acos(min(1.0, float(axis @ direction)))  # rad
             if gap <= POSITION_TOL and angle <= ANGLE_TOL:
-                return config.q.copy()
+                q = config.q.copy()
+                inside = np.all((q >= self.scene.lower) & (q <= self.scene.upper))
+                return q if inside else None  # mink's limits keep it inside: checked anyway
             history.append(gap + SEED_DIRECTION_WEIGHT * angle)
             if it == MAX_ITERATIONS or (it >= 4 and history[-1] > 0.9 * history[-5]):
                 return None
