@@ -49,6 +49,7 @@ def test_registered_with_the_table_task(env):
     assert env.unwrapped.arm_configuration.shape == (6,)
 
 
+@pytest.mark.slow  # over 1 s
 def test_check_env_passes():
     e = gymnasium.make("TactilePoseArm-v0")
     check_env(e.unwrapped)
@@ -135,6 +136,7 @@ def _sampled(env, n: int, rng: np.random.Generator) -> np.ndarray:
     return rng.uniform(low, high, (n, 6))
 
 
+@pytest.mark.slow  # over 1 s
 def test_sampled_actions_step(env):
     env.action_space.seed(0)
     env.reset(seed=6)
@@ -156,6 +158,27 @@ def test_deepcopy_continues_with_the_arm(env):
         assert a[4]["reachable"] == b[4]["reachable"]
         np.testing.assert_array_equal(a[0]["point"], b[0]["point"])
     twin.close()
+
+
+@pytest.mark.slow  # over 1 s
+def test_pickle_continues_and_make_vec_steps():
+    import pickle
+
+    e = gymnasium.make("TactilePoseArm-v0")
+    _, info = e.reset(seed=12)
+    ray = np.r_[info["object_pose"][:3] + [0.0, 0.0, 0.2], 0.0, 0.0, -1.0]  # from above
+    e.step(ray)
+    twin = pickle.loads(pickle.dumps(e))
+    a, b = e.step(ray), twin.step(ray)
+    assert a[4]["reachable"] and b[4]["reachable"]
+    np.testing.assert_array_equal(a[0]["point"], b[0]["point"])
+    e.close()
+    twin.close()
+    vec = gymnasium.make_vec("TactilePoseArm-v0", num_envs=2, vectorization_mode="sync")
+    vec.reset(seed=0)
+    info = vec.step(vec.action_space.sample())[4]
+    assert info["reachable"].shape == (2,) and info["arm_contact"].dtype == bool
+    vec.close()
 
 
 def test_reachable_refuses_bad_rays(env):
@@ -197,6 +220,7 @@ def test_rollouts_on_the_arm_write_reachable_and_arm_contact(tmp_path):
     assert all(r["contact"] == "0" for r in prior)
 
 
+@pytest.mark.slow  # over 1 s
 def test_the_arm_is_drawn_where_it_touched():
     from _gl import require_gl
 
