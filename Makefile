@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test test-fast fuzz objects tasks ycb paper lint format bench assets readme clean
+.PHONY: demo test test-fast fuzz objects tasks ycb arm paper lint format bench assets readme clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -31,6 +31,12 @@ ycb: $(STAMP)
 	$(BIN)/python scripts/rollouts.py --object ycb-slide --task standard \
 		--criteria prior,random,mi,mi_random --runs 30 --touches 15 --videos 0 --seed 0 \
 		--out docs/ycb_slide --overwrite
+
+# The same objects on the arm (TactilePoseArm-v0, the 'arm' extra) and the table task.
+arm: $(STAMP)
+	$(BIN)/python scripts/rollouts.py --env TactilePoseArm-v0 --object ycb-slide --task table \
+		--criteria prior,random,mi,mi_random --runs 30 --touches 15 --videos 0 --seed 0 \
+		--out docs/arm_table --overwrite
 
 paper: $(STAMP)
 	$(BIN)/python scripts/rollouts.py \
