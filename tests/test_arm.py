@@ -254,3 +254,23 @@ def test_the_arm_visuals_change_no_touch():
         assert a[4]["sim_time"] == b[4]["sim_time"]
     arm.close()
     plain.close()
+
+
+@pytest.mark.slow  # over 1 s
+def test_the_readme_arm_picture_script_draws_the_marks():
+    """docs/examples/arm_frame.py (the README's arm picture) renders a frame with its touch marks."""
+    import importlib.util
+
+    from _gl import require_gl
+
+    from envs.render import HIT_RGB, MISS_RGB
+
+    require_gl()
+    path = ROOT / "docs" / "examples" / "arm_frame.py"
+    spec = importlib.util.spec_from_file_location("arm_frame", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    frame = module.arm_frame("bunny", seed=1, touches=2)
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.std() > 10.0
+    marks = [np.all(np.abs(frame.astype(int) - c) < 30, axis=2).sum() for c in (HIT_RGB, MISS_RGB)]
+    assert sum(marks) > 20  # two marks, a few dozen pixels each
