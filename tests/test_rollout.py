@@ -180,3 +180,24 @@ def test_rotation_error_is_taken_modulo_the_objects_symmetry():
     axis_angle = np.degrees(np.arccos(np.clip(z_gt @ z_prior, -1.0, 1.0)))
     assert rows[-1]["rot_err_deg"] == pytest.approx(axis_angle, abs=1e-6)
     assert rows[-1]["rot_err_deg"] <= rotation_error_deg(T_gt, T_prior) + 1e-9
+
+
+def test_git_revision_sees_the_whole_checkout(tmp_path):
+    """A tracked file outside agents/ that changed makes the tree dirty; docs/ and README don't."""
+    import subprocess
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    for path in ("envs/a.py", "docs/r.md", "README.md"):
+        (tmp_path / path).parent.mkdir(exist_ok=True)
+        (tmp_path / path).write_text("x\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "init")
+    assert git_revision(tmp_path)["dirty"] is False
+    (tmp_path / "docs/r.md").write_text("y\n")
+    (tmp_path / "README.md").write_text("y\n")
+    assert git_revision(tmp_path)["dirty"] is False  # results and README do not count
+    (tmp_path / "envs/a.py").write_text("y\n")
+    assert git_revision(tmp_path)["dirty"] is True

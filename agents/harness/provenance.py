@@ -60,7 +60,7 @@ def git_revision(repo: Path | None = None) -> dict[str, str | bool | None]:
     """``{"revision": HEAD sha or None, "dirty": tracked files modified}`` of the source tree:
     the committed results and the README (``docs/``, ``README.md``) do not count, so a batch
     that runs while an earlier target rewrites its results still says it ran clean code."""
-    repo = repo or Path(__file__).resolve().parents[1]
+    repo = repo or Path(__file__).resolve().parents[2]  # the checkout's root (agents/harness/..)
 
     def git(*args: str) -> str | None:
         try:
