@@ -258,7 +258,7 @@ def test_the_arm_visuals_change_no_touch():
 
 @pytest.mark.slow  # over 1 s
 def test_the_readme_arm_picture_script_draws_the_marks():
-    """docs/examples/arm_frame.py (the README's arm picture) renders a frame with its touch marks."""
+    """docs/examples/arm_frame.py (the README's arm picture) draws a frame with its touch marks."""
     import importlib.util
 
     from _gl import require_gl

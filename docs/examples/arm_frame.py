@@ -1,4 +1,4 @@
-"""The README's arm picture: the JACO touching a YCB object on the table (``docs/arm/arm_table.png``).
+"""The README's arm picture: the JACO touching a YCB object on the table (docs/arm/arm_table.png).
 
     MUJOCO_GL=egl python docs/examples/arm_frame.py --out docs/arm/arm_table.png
 
