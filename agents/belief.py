@@ -33,7 +33,6 @@ from scipy.spatial.transform import Rotation
 
 from agents.belief_moves import (
     MoveKernel,
-    log_offset_jacobian,
     offsets_to_poses,
     poses_to_offsets,
     principal_flips,
@@ -41,9 +40,11 @@ from agents.belief_moves import (
 from agents.geometry import RayCaster
 from agents.resampling import effective_sample_size, systematic
 from agents.resampling import normalize_log_weights as _normalize
-from agents.table_prior import sample_offsets
+from agents.table_moves import TableMoveKernel, planar_step
+from agents.table_prior import draw_hypotheses
 from agents.tempering import next_temperature
 from agents.touch_model import SensorModel, Surface, tip_travel, touch_log_likelihood
+from agents.transplant import transplant
 
 MODE_RADIUS = (0.02, np.deg2rad(15.0))
 """The neighbourhood (translation m, rotation angle rad) of a pose that :meth:`PoseBelief.mode_mean`
@@ -159,13 +160,16 @@ class PoseBelief:
         with ``table`` (``agents.table_prior.TablePrior``) from the table's planar prior."""
         self.prior = np.asarray(prior, dtype=np.float64).copy()
         self.table = table  # the prior's draws: the box, or the table's planar prior
-        self.theta = sample_offsets(self.prior, self.half, self.K, rng, table)  # (K, 6) offsets
-        self.poses = offsets_to_poses(self.prior, self.theta)
+        self.theta, self.planar, self.poses = draw_hypotheses(
+            self.prior, self.half, self.K, rng, table
+        )  # (K, 6) offsets, ...
         self.log_w = np.full(self.K, -np.log(self.K))  # normalized log-weights
         self.ll = np.zeros((self.K, 0))  # (K, n) cache: log p(touch_j | T_k)
         self.rays, self.contact = np.empty((0, 6)), np.empty(0, dtype=bool)  # the touches
         self.points, self.normals = np.empty((0, 3)), np.empty((0, 3))
         self.kernel = MoveKernel(self.prior, self.half, self.flips, self.p_jump, self.screen)
+        if table is not None:  # the hypotheses stay on the table (agents.table_moves)
+            self.kernel = TableMoveKernel(self.prior, table, self.p_jump, self.screen)
         self.resamples, self.stages = 0, []
 
     def update(
@@ -256,36 +260,9 @@ class PoseBelief:
 
     def transplant(self, mode: np.ndarray, rng: np.random.Generator) -> int:
         """Add a mode at the pose ``mode`` (4, 4) (:class:`agents.mode_search.ModeSearch`) and
-        resample back to K; returns how many hypotheses the new mode keeps.
-
-        The hypotheses x of the best mode (:meth:`mode_mean`'s) are copied rigidly onto it,
-        x' = g x with g = mode · T̂⁻¹ (T̂ the best mode's mean): a map that preserves the Haar and
-        Lebesgue measures, so each copy is an importance sample of the posterior near ``mode``
-        with weight w' = w · π(x') / π(x) · |cos β| m(R') / (|cos β'| m(R)) (the posterior ratio
-        and the Jacobian of the Euler offsets, as the mode jumps of
-        :mod:`agents.belief_moves`); copies outside the prior's box get none. Originals and
-        copies are then resampled together (systematic)."""
-        ref = self.mode_mean()
-        near = np.flatnonzero(self._near(ref))
-        g = mode @ np.linalg.inv(ref)
-        moved = g[None] @ self.poses[near]  # (P, 4, 4) x' = g x
-        prop, m_new = poses_to_offsets(self.prior, moved, self.half, rng)
-        keep = m_new > 0
-        _, m_old = poses_to_offsets(self.prior, self.poses[near], self.half)
-        log_jac = log_offset_jacobian(self.theta[near], prop, m_new, m_old)
-        keep &= np.isfinite(log_jac)
-        if not keep.any():
-            return 0
-        near, prop, log_jac = near[keep], prop[keep], log_jac[keep]
-        ll = self._score(offsets_to_poses(self.prior, prop), np.arange(len(self.rays)))  # (P, n)
-        log_w = self.log_w[near] + ll.sum(axis=1) - self.ll[near].sum(axis=1) + log_jac
-        theta, all_ll = np.vstack([self.theta, prop]), np.vstack([self.ll, ll])
-        index = systematic(np.exp(_normalize(np.concatenate([self.log_w, log_w]))), self.K, rng)
-        self.theta, self.ll = theta[index], all_ll[index]
-        self.poses = offsets_to_poses(self.prior, self.theta)
-        self.log_w = np.full(self.K, -np.log(self.K))
-        self.resamples += 1
-        return int(np.sum(index >= self.K))  # the copies follow the K originals
+        resample back to K; returns how many hypotheses the new mode keeps
+        (:func:`agents.transplant.transplant`)."""
+        return transplant(self, mode, rng)
 
     def confidence(self, T_ref: np.ndarray, radius: float = 0.01, symmetric=False) -> float:
         """Σ_k w_k [D(T_k, T_ref) < radius]: the posterior mass within ``radius`` (m) of the
@@ -310,8 +287,16 @@ class PoseBelief:
 
     def in_support(self, poses: np.ndarray) -> np.ndarray:
         """(P,) whether poses (P, 4, 4) have an offset θ inside the prior's box (one of the two
-        xyz Euler representations of the rotation; inverse of :func:`offsets_to_poses`)."""
+        xyz Euler representations of the rotation; inverse of :func:`offsets_to_poses`); on the
+        table task whether they lie on the table's planar prior (a tilted pose: False)."""
+        if self.table is not None:
+            return self.table.contains(self.prior, poses)
         return poses_to_offsets(self.prior, poses, self.half)[1] > 0
+
+    def project(self, poses: np.ndarray) -> np.ndarray:
+        """(P, 4, 4) poses (P, 4, 4) on the table task moved to the nearest pose on the table
+        (:meth:`agents.table_prior.TablePrior.project`); the poses themselves otherwise."""
+        return poses if self.table is None else self.table.project(poses)
 
     def rotation_covariance(self, T_ref: np.ndarray) -> np.ndarray:
         """(3, 3) weighted covariance (rad²) of the body-frame rotation vectors log(R_refᵀ R_k)."""
@@ -340,13 +325,14 @@ class PoseBelief:
         table's planar prior, ``agents.table_prior``), each
         kept with probability Π_j p(miss_j | θ) (rejection sampling, exact), in rounds of 2K
         draws; after ``rounds`` rounds the kept ones are drawn with replacement."""
-        kept_theta, kept_ll, kept = [], [], 0
+        kept_theta, kept_q, kept_ll, kept = [], [], [], 0
         every = np.arange(len(self.rays))
         for _ in range(rounds):
-            theta = sample_offsets(self.prior, self.half, 2 * self.K, rng, self.table)
-            ll = self._score(offsets_to_poses(self.prior, theta), every)  # (2K, n)
+            theta, q, poses = draw_hypotheses(self.prior, self.half, 2 * self.K, rng, self.table)
+            ll = self._score(poses, every)  # (2K, n)
             ok = np.log(rng.uniform(size=len(theta))) < ll.sum(axis=1)
             kept_theta.append(theta[ok])
+            kept_q.append(None if q is None else q[ok])
             kept_ll.append(ll[ok])
             kept += int(ok.sum())
             if kept >= self.K:
@@ -359,12 +345,17 @@ class PoseBelief:
         index = np.arange(self.K) if kept >= self.K else rng.integers(kept, size=self.K)
         self.theta, self.ll = theta[index], ll[index]
         self.poses = offsets_to_poses(self.prior, self.theta)
+        if self.table is not None:
+            self.planar = np.vstack(kept_q)[index]
+            self.poses = self.table.poses(self.planar)
         self.log_w = np.full(self.K, -np.log(self.K))
 
     def _resample(self, rng: np.random.Generator) -> None:
         """Systematic resampling; the rows of the likelihood cache follow their hypotheses."""
         index = systematic(self.weights, self.K, rng)
         self.theta, self.poses, self.ll = self.theta[index], self.poses[index], self.ll[index]
+        if self.planar is not None:
+            self.planar = self.planar[index]
         self.log_w = np.full(self.K, -np.log(self.K))
         self.resamples += 1
 
@@ -375,9 +366,12 @@ class PoseBelief:
         the move budget)."""
         if jumps_only and self.flips is None:
             return
-        w = self.weights
+        w, state = self.weights, self.theta
         spread = np.sqrt(w @ (self.theta - w @ self.theta) ** 2)  # (6,) weighted std
         step = self.mh_scale * np.maximum(spread, 1e-3 * self.half)  # (6,) proposal std
+        if self.planar is not None:  # (x, y, ψ) on the table
+            state = self.planar
+            step = self.mh_scale * planar_step(state, w, self.table.translation_range)
         coef = np.ones(self.ll.shape[1])
         coef[-1] = phi  # π_φ: Π_{j<n} L_j · L_n^φ
         older = self.ll.shape[1] - self.screen  # touches scored in stage 2
@@ -386,8 +380,15 @@ class PoseBelief:
             budget = self.move_budget // 2 if settled else self.move_budget
             moved = int(np.clip(budget // older, 1, self.K))
         for _ in range(steps):
-            self.theta, self.ll, accept = self.kernel.sweep(
-                self.theta, self.ll, coef, step, self._score, rng, jumps_only, moved
+            state, self.ll, accept = self.kernel.sweep(
+                state, self.ll, coef, step, self._score, rng, jumps_only, moved
             )
-            if accept.any():
+            if not accept.any():
+                continue
+            if self.planar is None:
+                self.theta = state
                 self.poses[accept] = offsets_to_poses(self.prior, self.theta[accept])
+            else:
+                self.planar = state
+                self.poses[accept] = self.table.poses(state[accept])
+                self.theta[accept] = poses_to_offsets(self.prior, self.poses[accept], self.half)[0]

@@ -237,10 +237,11 @@ class BeliefAgent(Configured, BaseAgent):
         if len(self._points) == 0:
             return self.belief.prior.copy(), None  # nothing touched: the support's centre
         best = self.belief.best() if self.config.estimator == "best" else self.belief.mode_mean()
+        best = self.belief.project(best[None])[0]  # on the table task: on the table
         if len(self._points) < self.config.min_tiqf_points:
             return best, None
         self.filter.reset(best)
-        refined = self.filter.update(self._points)
+        refined = self.belief.project(self.filter.update(self._points)[None])[0]
         if self.config.estimate_by == "mass":  # P(ADD < radius) under the belief, each pose
             score = [self._confidence_of(best), self._confidence_of(refined)]
             return (refined, score[1]) if score[1] > score[0] else (best, score[0])

@@ -133,6 +133,12 @@ class MoveKernel:
             if jump.any():
                 prop[jump], log_q[jump] = self._jump(theta[jump], rng)
         inside = np.all(np.abs(prop) <= self.half * (1.0 + 1e-9), axis=1) & np.isfinite(log_q)
+        return self._finish(theta, prop, inside, ll, coef, log_q, score, rng, moved)
+
+    def _finish(self, theta, prop, inside, ll, coef, log_q, score, rng, moved):
+        """The sweep's acceptance of the proposals ``inside`` the support: the ``moved`` subset,
+        then :meth:`_accept`; returns the states, the cache and the accepted mask."""
+        K, n = ll.shape
         if moved is not None and moved < K:
             active = np.zeros(K, dtype=bool)
             active[rng.choice(K, size=moved, replace=False)] = True
@@ -154,7 +160,7 @@ class MoveKernel:
         first, rest = np.arange(n - m, n), np.arange(n - m)
         new_ll = ll.copy()
         idx = np.flatnonzero(inside)
-        poses = offsets_to_poses(self.prior, prop[idx])
+        poses = self._poses(prop[idx])
         new_ll[idx[:, None], first] = score(poses, first)
         self.scored += len(idx) * m
         r1 = (new_ll[idx][:, first] - ll[idx][:, first]) @ coef[first] + log_q[idx]  # log r₁
@@ -168,6 +174,10 @@ class MoveKernel:
         accept = np.zeros(K, dtype=bool)
         accept[idx] = True
         return accept, new_ll
+
+    def _poses(self, prop: np.ndarray) -> np.ndarray:
+        """(P, 4, 4) the poses of proposed states (P, 6): :func:`offsets_to_poses`."""
+        return offsets_to_poses(self.prior, prop)
 
     def _jump(self, theta, rng):
         """Mode-jump proposals θ' (P, 6) of θ (P, 6) and log[|cos β| m(R') / (|cos β'| m(R))]

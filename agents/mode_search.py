@@ -17,6 +17,8 @@ surface at the measured point, with the surface's normal along the measured norm
   (180° / ±90° about the principal axes), refined and scored again; the most likely of them
   that the belief holds less than ``represented`` of its mass within 1 cm of is a *new mode*
   when its log posterior is within ``margin`` nats of the belief's best hypothesis (or above).
+  On the ``table`` task every proposal and refinement is projected onto the table first
+  (:meth:`agents.belief.PoseBelief.project`: the nearest stable pose, its yaw and position).
 """
 
 from __future__ import annotations
@@ -141,6 +143,7 @@ class ModeSearch:
             props = point_pair_poses(
                 points[usable], normals[usable], belief.surface, self.n_proposals, rng
             )
+            props = belief.project(props)  # on the table task: onto the table
             lp = belief.log_posterior(props)
             starts = props[np.argsort(lp)[::-1][: self.n_refine]]
         if belief.flips is not None:  # the near-symmetric twins of the best hypothesis
@@ -149,7 +152,7 @@ class ModeSearch:
             starts = np.concatenate([starts, twins])
         if len(starts) == 0:
             return None
-        refined = refine_poses(starts, points, belief.surface, self.iterations)
+        refined = belief.project(refine_poses(starts, points, belief.surface, self.iterations))
         lp_refined = belief.log_posterior(refined)
         best = float(np.max(belief.log_lik))
         for k in np.argsort(lp_refined)[::-1]:

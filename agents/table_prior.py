@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.belief_moves import poses_to_offsets
+from agents.belief_moves import offsets_to_poses, poses_to_offsets
 from agents.candidates import BoxRaySampler
 
 
@@ -65,15 +65,65 @@ class TablePrior:
     def sample(self, prior: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
         """(n, 4, 4) poses drawn from the planar prior about the prior pose ``prior`` (4, 4):
         stable pose, yaw, then position, each for all n at once."""
+        return self.poses(self.draw(prior, n, rng))
+
+    def draw(self, prior: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, 4) planar coordinates q = (i, x, y, ψ) (i the stable pose's index as a float;
+        m, m, rad) drawn from the planar prior about the prior pose ``prior`` (4, 4)."""
         index = rng.choice(len(self.probabilities), size=n, p=self.probabilities)
         yaw = rng.uniform(-np.pi, np.pi, n)
         r = self.translation_range
         xy = prior[:2, 3] + rng.uniform(-r, r, (n, 2))  # (x0, y0) + U[-r, r]^2
+        return np.column_stack([index.astype(np.float64), xy, yaw])
+
+    def poses(self, q: np.ndarray) -> np.ndarray:
+        """(n, 4, 4) poses T = Trans(x, y, h) Rz(ψ) S_i of planar coordinates q (n, 4)."""
+        n = len(q)
         place = np.repeat(np.eye(4)[None], n, axis=0)
-        c, s = np.cos(yaw), np.sin(yaw)
+        c, s = np.cos(q[:, 3]), np.sin(q[:, 3])
         place[:, 0, 0], place[:, 0, 1], place[:, 1, 0], place[:, 1, 1] = c, -s, s, c  # Rz(ψ)
-        place[:, :2, 3], place[:, 2, 3] = xy, self.height  # Trans(x, y, h)
-        return place @ self.transforms[index]  # Trans(x, y, h) Rz(ψ) S_i
+        place[:, :2, 3], place[:, 2, 3] = q[:, 1:3], self.height  # Trans(x, y, h)
+        return place @ self.transforms[q[:, 0].astype(int)]  # Trans(x, y, h) Rz(ψ) S_i
+
+    def coordinates(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The nearest planar coordinates q (P, 4) of poses (P, 4, 4), with the rotation angle
+        (P,) rad and the height error (P,) m between each pose and q's pose.
+
+        For each stable pose S_i: M = R R_iᵀ, ψ_i = atan2(M₁₀ − M₀₁, M₀₀ + M₁₁) (the yaw of the
+        nearest Rz to M), angle_i = ∠(Rz(ψ_i)ᵀ M); i = argmin angle_i, and
+        (x, y) = t_xy − (Rz(ψ) t_i)_xy, since t = (x, y, h) + Rz(ψ) t_i."""
+        R, t = poses[:, :3, :3], poses[:, :3, 3]
+        M = np.einsum("pij,nkj->pnik", R, self.transforms[:, :3, :3])  # (P, n, 3, 3) R R_iᵀ
+        psi = np.arctan2(M[..., 1, 0] - M[..., 0, 1], M[..., 0, 0] + M[..., 1, 1])  # (P, n)
+        trace = np.cos(psi) * (M[..., 0, 0] + M[..., 1, 1]) + np.sin(psi) * (
+            M[..., 1, 0] - M[..., 0, 1]
+        )  # tr(Rz(ψ)ᵀ M) − M₂₂
+        angle = np.arccos(np.clip((trace + M[..., 2, 2] - 1.0) / 2.0, -1.0, 1.0))  # (P, n)
+        index = np.argmin(angle, axis=1)
+        rows = np.arange(len(poses))
+        yaw = psi[rows, index]
+        c, s = np.cos(yaw), np.sin(yaw)
+        ti = self.transforms[index, :3, 3]  # (P, 3)
+        x = t[:, 0] - (c * ti[:, 0] - s * ti[:, 1])  # t_x − (Rz(ψ) t_i)_x
+        y = t[:, 1] - (s * ti[:, 0] + c * ti[:, 1])  # t_y − (Rz(ψ) t_i)_y
+        height = np.abs(t[:, 2] - self.height - ti[:, 2])  # |t_z − h − t_i,z|
+        q = np.column_stack([index.astype(np.float64), x, y, yaw])
+        return q, angle[rows, index], height
+
+    def project(self, poses: np.ndarray) -> np.ndarray:
+        """(P, 4, 4) the poses on the table nearest poses (P, 4, 4) (:meth:`coordinates`)."""
+        return self.poses(self.coordinates(poses)[0])
+
+    def inside(self, prior: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(P,) whether planar coordinates q (P, 4) have |x − x0|, |y − y0| <= r."""
+        r = self.translation_range * (1.0 + 1e-9)
+        return np.all(np.abs(q[:, 1:3] - prior[:2, 3]) <= r, axis=1)
+
+    def contains(self, prior: np.ndarray, poses: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+        """(P,) whether poses (P, 4, 4) lie in the planar prior's support: on a stable pose
+        (rotation within ``tol`` rad, height within ``tol`` m) and inside the square."""
+        q, angle, height = self.coordinates(poses)
+        return (angle <= tol) & (height <= tol) & self.inside(prior, q)
 
     def height_spread(self) -> float:
         """Largest difference of the stable poses' centroid heights above the table (m)."""
@@ -105,6 +155,24 @@ def sample_offsets(
         return rng.uniform(-half, half, (n, 6))
     theta, _ = poses_to_offsets(prior, table.sample(prior, n, rng), half)
     return theta
+
+
+def draw_hypotheses(
+    prior: np.ndarray,
+    half: np.ndarray,
+    n: int,
+    rng: np.random.Generator,
+    table: TablePrior | None = None,
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """n hypotheses drawn from the prior about ``prior`` (4, 4): offsets θ (n, 6)
+    (:func:`sample_offsets`), the planar states q (n, 4) of :meth:`TablePrior.draw` (None
+    without a table) and the poses (n, 4, 4) (on the table: exactly on it, from q)."""
+    if table is None:
+        theta = sample_offsets(prior, half, n, rng)
+        return theta, None, offsets_to_poses(prior, theta)
+    q = table.draw(prior, n, rng)
+    poses = table.poses(q)
+    return poses_to_offsets(prior, poses, half)[0], q, poses
 
 
 _INSIDE = 1e-6  # m: origins stay this far inside the workspace faces (as the box sampler's)
