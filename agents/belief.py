@@ -23,6 +23,11 @@ hypotheses are resampled and moved if the ESS fell below ``ess_fraction`` · K, 
 ``always_steps`` further sweeps in any case while the belief is not confident (a wrong mode
 that every hypothesis has collapsed onto is left only by moves). Plain resampling without the
 moves collapses onto a few poses (a feasibility prototype: success@15 65 % instead of 99 %).
+
+On the ``table`` task (``reset(..., table)``) the hypotheses are drawn from and stay on the
+table's planar prior: each also has its planar state q = (i, x, y, ψ) (``planar`` (K, 4), which
+every resampling follows), the moves are :class:`agents.table_moves.TableMoveKernel`'s and a pose
+off the table is outside the support.
 """
 
 from __future__ import annotations

@@ -9,11 +9,14 @@ from the truth's). So the prior over the true pose is planar:
 
     T = Trans(x, y, h) Rz(ψ) S_i,  i ~ p,  ψ ~ U[-π, π),  (x, y) ~ x0, y0 + U[-r, r]²,
 
-with (x0, y0) the prior's position (:meth:`TablePrior.sample`). The belief agent ``mi`` draws its
-hypotheses from it through :func:`sample_offsets`, the one call of
-:meth:`agents.belief.PoseBelief.reset` where the prior is sampled; the belief's moves still
-see the box of offsets about the prior (:func:`support_translation_range` makes it hold every
-planar hypothesis: any rotation, ± max(r, the stable poses' spread of centroid heights)).
+with (x0, y0) the prior's position (:meth:`TablePrior.sample`). A pose on the table has the
+planar coordinates q = (i, x, y, ψ) (:meth:`TablePrior.draw`, :meth:`TablePrior.poses`,
+:meth:`TablePrior.coordinates`; :meth:`TablePrior.project` puts any pose on the table). The belief
+agent ``mi`` draws its hypotheses from it (:func:`draw_hypotheses`, in
+:meth:`agents.belief.PoseBelief.reset` and its refills) and moves them on it
+(:mod:`agents.table_moves`); their offsets θ about the prior are kept beside q
+(:func:`support_translation_range` makes the box of offsets hold every planar hypothesis: any
+rotation, ± max(r, the stable poses' spread of centroid heights)).
 
 The table blocks every ray that reaches it first, and the agents' touch models know only the
 object: so on the table their candidate rays start above the table top (:func:`ray_sampler`,
