@@ -93,15 +93,17 @@ class TablePrior:
         (P,) rad and the height error (P,) m between each pose and q's pose.
 
         For each stable pose S_i: M = R R_iᵀ, ψ_i = atan2(M₁₀ − M₀₁, M₀₀ + M₁₁) (the yaw of the
-        nearest Rz to M), angle_i = ∠(Rz(ψ_i)ᵀ M); i = argmin angle_i, and
+        nearest Rz to M), angle_i = 2 arcsin(‖Rz(ψ_i)ᵀ M − I‖_F / (2√2)) (exact to round-off
+        for small angles, unlike arccos of the trace); i = argmin angle_i, and
         (x, y) = t_xy − (Rz(ψ) t_i)_xy, since t = (x, y, h) + Rz(ψ) t_i."""
         R, t = poses[:, :3, :3], poses[:, :3, 3]
         M = np.einsum("pij,nkj->pnik", R, self.transforms[:, :3, :3])  # (P, n, 3, 3) R R_iᵀ
         psi = np.arctan2(M[..., 1, 0] - M[..., 0, 1], M[..., 0, 0] + M[..., 1, 1])  # (P, n)
-        trace = np.cos(psi) * (M[..., 0, 0] + M[..., 1, 1]) + np.sin(psi) * (
-            M[..., 1, 0] - M[..., 0, 1]
-        )  # tr(Rz(ψ)ᵀ M) − M₂₂
-        angle = np.arccos(np.clip((trace + M[..., 2, 2] - 1.0) / 2.0, -1.0, 1.0))  # (P, n)
+        c, s = np.cos(psi)[..., None], np.sin(psi)[..., None]
+        A = np.stack([c * M[..., 0, :] + s * M[..., 1, :], c * M[..., 1, :] - s * M[..., 0, :]])
+        A = np.concatenate([A, M[None, ..., 2, :]])  # (3, P, n, 3) rows of Rz(ψ)ᵀ M
+        chord = np.linalg.norm(A - np.eye(3)[:, None, None], axis=(0, 3))  # ‖Rz(ψ)ᵀ M − I‖_F
+        angle = 2.0 * np.arcsin(np.clip(chord / (2.0 * np.sqrt(2.0)), 0.0, 1.0))  # (P, n)
         index = np.argmin(angle, axis=1)
         rows = np.arange(len(poses))
         yaw = psi[rows, index]
@@ -122,7 +124,7 @@ class TablePrior:
         r = self.translation_range * (1.0 + 1e-9)
         return np.all(np.abs(q[:, 1:3] - prior[:2, 3]) <= r, axis=1)
 
-    def contains(self, prior: np.ndarray, poses: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    def contains(self, prior: np.ndarray, poses: np.ndarray, tol: float = 1e-4) -> np.ndarray:
         """(P,) whether poses (P, 4, 4) lie in the planar prior's support: on a stable pose
         (rotation within ``tol`` rad, height within ``tol`` m) and inside the square."""
         q, angle, height = self.coordinates(poses)

@@ -21,6 +21,7 @@ HEIGHT = 0.1
 def _stable(rotvec, z):
     T = np.eye(4)
     T[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    T[:3, :3] *= 1.0 - 7e-10  # not orthonormal to round-off, as trimesh's stable poses
     T[2, 3] = z
     return T
 
@@ -52,7 +53,7 @@ def test_planar_coordinates_round_trip_and_the_support():
     back, angle, height = table.coordinates(poses)
     np.testing.assert_array_equal(back[:, 0], q[:, 0])  # the stable pose
     np.testing.assert_allclose(back[:, 1:], q[:, 1:], atol=1e-9)  # x, y, ψ
-    assert angle.max() < 1e-6 and height.max() < 1e-12
+    assert angle.max() < 1e-8 and height.max() < 1e-12
     np.testing.assert_allclose(_lowest(poses), HEIGHT, atol=1e-9)
     assert table.contains(PRIOR, poses).all()
     tilted = poses.copy()
