@@ -135,6 +135,10 @@ def test_an_episode_runs_and_the_belief_starts_on_the_table(table_env, name):
         obs, *_ = table_env.step(agent.act())
         agent.observe(obs)
     assert agent.estimate.shape == (4, 4) and np.all(np.isfinite(agent.estimate))
+    if name == "mi":  # moved, resampled and re-seeded: still on the table, and so the estimate
+        height = info["task"]["table"]["height"]
+        for T in [*agent.belief.poses, agent.estimate]:
+            assert abs(_lowest(mesh, T) - height) < 1 * MM
 
 
 def test_candidate_rays_start_above_the_table():
