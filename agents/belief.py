@@ -33,7 +33,6 @@ off the table is outside the support.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from agents.belief_moves import (
@@ -43,6 +42,7 @@ from agents.belief_moves import (
     principal_flips,
 )
 from agents.geometry import RayCaster
+from agents.pose_mass import PoseMass
 from agents.resampling import effective_sample_size, systematic
 from agents.resampling import normalize_log_weights as _normalize
 from agents.table_moves import TableMoveKernel, planar_step
@@ -153,8 +153,7 @@ class PoseBelief:
         self.p_jump, self.screen = float(p_jump), int(screen)
         self.move_budget = move_budget
         self.refill = bool(refill)
-        self.add_points = self.surface.points[::50]  # (M/50, 3) for ADD between hypotheses
-        self._add_tree = cKDTree(self.add_points)  # ADD-S between hypotheses
+        self._mass = PoseMass(self.surface.points[::50])  # ADD, ADD-S on M/50 samples
         self.prior: np.ndarray | None = None
         self.table = None  # the table task's planar prior (agents.table_prior), set by reset
         self.resamples = 0
@@ -274,15 +273,7 @@ class PoseBelief:
         pose T_ref (4, 4), D the mean distance of surface samples: ADD, or with ``symmetric``
         ADD-S (each sample's distance to the nearest sample of T_ref: a symmetric object's
         poses along its symmetry count as the same)."""
-        R, t = self.poses[:, :3, :3], self.poses[:, :3, 3]
-        pts = self.add_points[None] @ np.transpose(R, (0, 2, 1)) + t[:, None]  # (K, M, 3) R p + t
-        if symmetric:
-            local = (pts - T_ref[:3, 3]) @ T_ref[:3, :3]  # (K, M, 3) in T_ref's object frame
-            dist = self._add_tree.query(local.reshape(-1, 3))[0].reshape(len(R), -1)
-        else:
-            ref = self.add_points @ T_ref[:3, :3].T + T_ref[:3, 3]  # (M, 3) world
-            dist = np.linalg.norm(pts - ref[None], axis=2)  # (K, M)
-        return float(self.weights @ (dist.mean(axis=1) < radius))
+        return self._mass.mass(self.poses, self.weights, T_ref, radius, symmetric)
 
     def log_posterior(self, poses: np.ndarray) -> np.ndarray:
         """Σ over this episode's touches of log p(touch | T) for poses (P, 4, 4) -> (P,), −inf

@@ -71,15 +71,38 @@ def refine_poses(poses: np.ndarray, points: np.ndarray, surface, iterations: int
     M, c = len(T), len(points)
     for _ in range(iterations):
         R, t = T[:, :3, :3], T[:, :3, 3]
-        local = np.einsum("mji,mcj->mci", R, points[None] - t[:, None])  # (M, c, 3) Rᵀ(p − t)
+        local = _rotate_back(R, points[None] - t[:, None])  # (M, c, 3) Rᵀ(p − t)
         _, index = surface.tree.query(local.reshape(-1, 3))
         q = surface.points[index].reshape(M, c, 3)
         nq = surface.normals[index].reshape(M, c, 3)
-        along = np.einsum("mci,mci->mc", local - q, nq)  # signed distance to q's tangent plane
+        along = _dot(local - q, nq)  # signed distance to q's tangent plane
         target = local - along[..., None] * nq  # the foot on the plane (object frame)
-        target_world = np.einsum("mij,mcj->mci", R, target) + t[:, None]  # R foot + t
+        target_world = _rotate(R, target) + t[:, None]  # R foot + t
         T = np.linalg.inv(_kabsch(points, target_world)) @ T  # S p ≈ foot, so S⁻¹ T fits p
     return T
+
+
+# The three helpers below are the einsums they replace, term by term in the same order of the
+# sums (so bit-identical to them, as tests/test_mode_search.py checks), without einsum's
+# per-call overhead on these small arrays (a third of refine_poses's time).
+
+
+def _rotate_back(R: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(M, c, 3) Rᵀ x of rotations R (M, 3, 3) and points x (M, c, 3): einsum "mji,mcj->mci"."""
+    r = R[:, None]  # (M, 1, 3, 3)
+    return (x[..., 0:1] * r[..., 0, :] + x[..., 1:2] * r[..., 1, :]) + x[..., 2:3] * r[..., 2, :]
+
+
+def _rotate(R: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(M, c, 3) R x of rotations R (M, 3, 3) and points x (M, c, 3): einsum "mij,mcj->mci"
+    (whose contiguous sum over j adds the first and last terms first)."""
+    r = R[:, None]  # (M, 1, 3, 3): column j of R is r[..., :, j]
+    return (x[..., 0:1] * r[..., :, 0] + x[..., 2:3] * r[..., :, 2]) + x[..., 1:2] * r[..., :, 1]
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(M, c) a·b of vectors (M, c, 3): einsum "mci,mci->mc" (first and last terms first)."""
+    return (a[..., 0] * b[..., 0] + a[..., 2] * b[..., 2]) + a[..., 1] * b[..., 1]
 
 
 def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:

@@ -117,3 +117,16 @@ def test_the_search_checks_its_settings():
         ModeSearch(min_contacts=2)
     with pytest.raises(ValueError, match="margin"):
         ModeSearch(margin=float("nan"))
+
+
+def test_the_icp_helpers_are_the_einsums_bit_for_bit():
+    from agents.mode_search import _dot, _rotate, _rotate_back
+
+    rng = np.random.default_rng(5)
+    for m, c in ((1, 1), (9, 7), (13, 50), (4, 450)):
+        R = Rotation.from_rotvec(rng.normal(size=(m, 3))).as_matrix()
+        x = rng.normal(scale=0.1, size=(m, c, 3))
+        y = rng.normal(scale=0.1, size=(m, c, 3))
+        np.testing.assert_array_equal(_rotate_back(R, x), np.einsum("mji,mcj->mci", R, x))
+        np.testing.assert_array_equal(_rotate(R, x), np.einsum("mij,mcj->mci", R, x))
+        np.testing.assert_array_equal(_dot(x, y), np.einsum("mci,mci->mc", x, y))
