@@ -167,7 +167,8 @@ def touch_log_likelihood(
         m_unit = np.where(use[:, None], m / np.where(use, m_len, 1.0)[:, None], 0.0)
         m_obj = m_unit[None] @ R  # (K, n, 3) Rᵀ m
         log_c = np.log(kappa / (2.0 * np.pi * (1.0 - np.exp(-2.0 * kappa))))  # vMF on S², shifted
-        log_v = log_c + kappa * (np.sum(n_obj * m_obj, axis=2) - 1.0)  # log vMF(m; n_k, κ)
+        nm = n_obj * m_obj  # (K, n, 3); n_k·m summed as np.sum sums, at a tenth the time:
+        log_v = log_c + kappa * (nm[..., 0] + nm[..., 1] + nm[..., 2] - 1.0)  # log vMF(m; n_k, κ)
         if sensor.normal_outlier > 0.0:  # log[(1 − η) vMF + η / 4π]
             eta = sensor.normal_outlier
             log_v = np.logaddexp(np.log1p(-eta) + log_v, np.log(eta / (4.0 * np.pi)))
