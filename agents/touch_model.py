@@ -106,7 +106,7 @@ class Surface:
         points, faces = even_samples(mesh, n_points, 0)
         self.points = points  # (M, 3) m
         self.normals = np.asarray(mesh.face_normals)[faces]  # (M, 3) outward unit normals
-        self.tree = cKDTree(self.points)
+        self.tree = cKDTree(self.points, leafsize=24)  # the same answers as 16, found faster
         self.gap = float(np.median(self.tree.query(self.points[:2000], k=2)[0][:, 1]))  # g, m
 
     def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

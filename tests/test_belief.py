@@ -225,3 +225,20 @@ def test_the_mode_mean_averages_rotations_not_euler_offsets(caster):
     mean = b.mode_mean()
     angle = Rotation.from_matrix(mean[:3, :3].T @ centre[:3, :3]).magnitude()
     assert np.degrees(angle) < 0.5 and np.linalg.norm(mean[:3, 3] - centre[:3, 3]) < 0.001
+
+
+@pytest.mark.parametrize("name", ["bunny", "block"])
+def test_the_surface_tree_answers_as_a_default_tree(name):
+    from scipy.spatial import cKDTree
+
+    from agents.touch_model import Surface
+
+    surface = Surface(resolve_object(name).reference_mesh)
+    rng = np.random.default_rng(0)
+    near = surface.points + rng.normal(scale=0.005, size=surface.points.shape)
+    far = rng.uniform(-0.3, 0.3, (3000, 3))
+    for query in (near, far):
+        d, i = surface.tree.query(query)
+        d0, i0 = cKDTree(surface.points).query(query)
+        np.testing.assert_array_equal(d, d0)
+        np.testing.assert_array_equal(i, i0)
