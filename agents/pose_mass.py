@@ -50,7 +50,8 @@ class PoseMass:
             dist = self.tree.query(local.reshape(-1, 3))[0].reshape(len(poses), -1)
         else:
             ref = self.points @ T_ref[:3, :3].T + T_ref[:3, 3]  # (M, 3) world
-            sq = (pts - ref[None]) ** 2  # (K, M, 3)
+            sq = pts - ref[None]  # (K, M, 3)
+            sq *= sq  # squared in place
             # |R_k p + t_k − T_ref p| (K, M); summed as np.linalg.norm sums, at a tenth the time
             dist = np.sqrt(sq[..., 0] + sq[..., 1] + sq[..., 2])
         return float(weights @ (dist.mean(axis=1) < radius))
