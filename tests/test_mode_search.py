@@ -119,14 +119,19 @@ def test_the_search_checks_its_settings():
         ModeSearch(margin=float("nan"))
 
 
-def test_the_icp_helpers_are_the_einsums_bit_for_bit():
+def test_the_icp_helpers_are_the_einsums():
+    """On this project's machine they add in einsum's order (bit for bit, so mi's rows did not
+    change); another CPU's numpy may add in another, so the check is to rounding."""
     from agents.mode_search import _dot, _rotate, _rotate_back
+
+    def close(a, b):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-16)
 
     rng = np.random.default_rng(5)
     for m, c in ((1, 1), (9, 7), (13, 50), (4, 450)):
         R = Rotation.from_rotvec(rng.normal(size=(m, 3))).as_matrix()
         x = rng.normal(scale=0.1, size=(m, c, 3))
         y = rng.normal(scale=0.1, size=(m, c, 3))
-        np.testing.assert_array_equal(_rotate_back(R, x), np.einsum("mji,mcj->mci", R, x))
-        np.testing.assert_array_equal(_rotate(R, x), np.einsum("mij,mcj->mci", R, x))
-        np.testing.assert_array_equal(_dot(x, y), np.einsum("mci,mci->mc", x, y))
+        close(_rotate_back(R, x), np.einsum("mji,mcj->mci", R, x))
+        close(_rotate(R, x), np.einsum("mij,mcj->mci", R, x))
+        close(_dot(x, y), np.einsum("mci,mci->mc", x, y))

@@ -37,7 +37,8 @@ def test_mass_is_the_weighted_share_within_the_radius(symmetric):
     mass = PoseMass(points)
     for radius in (0.002, 0.01, 0.05):
         got = mass.mass(poses, w, poses[0], radius, symmetric)
-        assert got == _reference(points, poses, w, poses[0], radius, symmetric)  # bit for bit
+        want = _reference(points, poses, w, poses[0], radius, symmetric)
+        assert got == pytest.approx(want, rel=1e-12)  # the same sums (another CPU may round apart)
     assert mass.mass(poses, w, poses[0], 1.0, symmetric) == pytest.approx(1.0)
     assert 0.0 < mass.mass(poses, w, poses[0], 0.01, symmetric) < 1.0
 
