@@ -117,6 +117,7 @@ def test_reachable_agrees_with_step(env):
     assert agree >= 40
 
 
+@pytest.mark.slow  # 0.4-0.6 s: test-fast keeps under 25 s
 def test_reachable_is_a_function_of_the_ray(env):
     obs, info = env.reset(seed=8)
     rays = _rays_at_object(info["object_pose"], 30, np.random.default_rng(3))
@@ -147,6 +148,7 @@ def test_sampled_actions_step(env):
             env.reset(seed=6 + i)
 
 
+@pytest.mark.slow  # 0.4-0.6 s: test-fast keeps under 25 s
 def test_deepcopy_continues_with_the_arm(env):
     obs, info = env.reset(seed=7)
     rays = _rays_at_object(info["object_pose"], 20, np.random.default_rng(2))
@@ -238,6 +240,7 @@ def test_the_arm_is_drawn_where_it_touched():
     e.close()
 
 
+@pytest.mark.slow  # 0.4-0.6 s: test-fast keeps under 25 s
 def test_the_arm_visuals_change_no_touch():
     """The visual copies (mocap bodies without contact) leave the touch bit for bit."""
     from envs.probe import Probe

@@ -38,6 +38,7 @@ def test_frame_is_a_nonconstant_rgb_image(env):
     assert np.sum((centre[:, 0] > 150) & (centre[:, 0] > centre[:, 1] + 60)) > 500
 
 
+@pytest.mark.slow  # ~1 s with its fixture: test-fast keeps under 25 s
 def test_overlays_change_the_frame_and_hide_again(env):
     env.set_overlay()
     plain = env.render()
