@@ -362,10 +362,12 @@ class PoseBelief:
         the move budget)."""
         if jumps_only and self.flips is None:
             return
-        w, state = self.weights, self.theta
-        spread = np.sqrt(w @ (self.theta - w @ self.theta) ** 2)  # (6,) weighted std
-        step = self.mh_scale * np.maximum(spread, 1e-3 * self.half)  # (6,) proposal std
-        if self.planar is not None:  # (x, y, ψ) on the table
+        w = self.weights
+        if self.planar is None:  # θ in the box
+            state = self.theta
+            spread = np.sqrt(w @ (state - w @ state) ** 2)  # (6,) weighted std
+            step = self.mh_scale * np.maximum(spread, 1e-3 * self.half)  # (6,) proposal std
+        else:  # (x, y, ψ) on the table
             state = self.planar
             step = self.mh_scale * planar_step(state, w, self.table.translation_range)
         coef = np.ones(self.ll.shape[1])

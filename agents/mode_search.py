@@ -82,9 +82,10 @@ def refine_poses(poses: np.ndarray, points: np.ndarray, surface, iterations: int
     return T
 
 
-# The three helpers below are the einsums they replace, term by term in the same order of the
-# sums (so bit-identical to them, as tests/test_mode_search.py checks), without einsum's
-# per-call overhead on these small arrays (a third of refine_poses's time).
+# The three helpers below are the einsums they replace, term by term in the order this
+# project's numpy sums them (bit-identical there; tests/test_mode_search.py checks them to
+# rounding, as another CPU may sum in another order), without einsum's per-call overhead on
+# these small arrays (a third of refine_poses's time).
 
 
 def _rotate_back(R: np.ndarray, x: np.ndarray) -> np.ndarray:
