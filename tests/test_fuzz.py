@@ -41,7 +41,9 @@ def test_any_finite_nonzero_direction_is_a_unit_vector_or_rejected_as_zero(d, x)
     reference = [
         math.copysign(math.sqrt(q / sum(squares)), c) for q, c in zip(squares, d, strict=True)
     ]
-    np.testing.assert_allclose(unit, reference, rtol=0, atol=2e-16)
+    # The reference rounds twice (the quotient to a float, then its square root) and so does
+    # the code: components near 1 (an ulp of 2.2e-16) may differ by an ulp or two.
+    np.testing.assert_allclose(unit, reference, rtol=0, atol=4.5e-16)
     assert abs(np.linalg.norm(unit) - 1.0) < 1e-15
 
 
