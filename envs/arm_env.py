@@ -46,6 +46,8 @@ class TactilePoseArmEnv(TactilePoseEnv):
     touch ran) and `arm_contact` (bool: the arm's path met the object, which stopped it; then
     `reachable` is False too). The finger's move cannot bring a link into contact: the arm holds
     still and the object is fixed, so a link meets the object or the table only on the path.
+    With ``object_dynamics="free"`` a touch may push the object (``envs.object_dynamics``); the
+    path checks of the next touches see it where it came to rest.
 
     ## Reachability
     ``reachable(rays)`` answers, for (N, 6) rays, what steps 1 and 2 decide from the arm's
@@ -123,6 +125,8 @@ class TactilePoseArmEnv(TactilePoseEnv):
         self._arm_q = plan.q
         self._visual.show(plan.q, self.data)  # drawn at the touch (the touch resets to it)
         obs, reward, terminated, truncated, info = super().step(action)
+        if self._free is not None:  # the arm's path checks see the object where it now is
+            self._place_arm_object()
         info.update(reachable=True, arm_contact=False)
         return obs, reward, terminated, truncated, info
 

@@ -2,7 +2,8 @@
 
 ``copy.deepcopy`` and pickle rebuild the env from its constructor arguments (gymnasium's
 ``EzPickle``) and then put back what the episode changed, so that the copy continues it bit for
-bit; the GL context and the frame callback are not copied.
+bit (a free object's state, ``envs.object_dynamics``, is in ``data``); the GL context and the
+frame callback are not copied.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ def episode_state(env) -> dict:
     return {
         "pose": env._pose,
         "prior": env._prior,
+        "start_pose": env._start_pose,
         "touches": env._touches,
         "np_random": env._np_random,
         "np_random_seed": env._np_random_seed,
@@ -35,6 +37,7 @@ def restore_episode(env, ep: dict) -> None:
     """Put :func:`episode_state`'s ``ep`` back into ``env``, freshly built from the same
     constructor arguments."""
     env._pose, env._prior = ep["pose"].copy(), ep["prior"].copy()
+    env._start_pose = ep.get("start_pose", ep["pose"]).copy()  # object_moved's origin
     env._touches, env._frame_dt, env.spec = ep["touches"], ep["frame_dt"], ep["spec"]
     env._np_random, env._np_random_seed = ep["np_random"], ep["np_random_seed"]
     env.action_space, env.observation_space = ep["action_space"], ep["observation_space"]

@@ -69,6 +69,7 @@ import numpy as np
 
 from envs._mujoco import mujoco
 from envs.free_space import FreeSpace
+from envs.object_dynamics import kept_dofs
 from envs.physics import ScenePhysics
 from envs.probe_bounds import ServoPhysics, check_settings
 from envs.ray_geometry import ball_interval, collision_radius, merge, static_reach
@@ -137,7 +138,8 @@ class Probe:
     """Runs touches in a compiled scene (see ``envs.scene``).
 
     Args:
-        model, data: the scene's ``MjModel`` / ``MjData``; ``data`` is reset at each touch.
+        model, data: the scene's ``MjModel`` / ``MjData``; ``data`` is reset at each touch but
+            for the joints off the finger (a free object's state, ``envs.object_dynamics``).
         settings: guarded-move settings.
         free_model: optional, the probe alone (``envs.scene.build_free_scene``): the contact-free
             chunks then run there (``envs.free_space``; same trajectory, cheaper steps).
@@ -178,8 +180,10 @@ class Probe:
         tip_margin = float(model.geom_margin[self._tip])
         self.contact_radius = self.hull_radius + self.tip_radius + tip_margin
         self._start = StartSearch(
-            model, self._tip, self._mocap, self._object_body, self.contact_radius
+            model, self._tip, self._mocap, self._object_body, self.contact_radius, data
         )
+        #: the state of a free object (envs.object_dynamics), kept at the probe's reset
+        self._kept = kept_dofs(model, self.physics.finger_body)
         self._reach = static_reach(model, self.physics.finger_body, self.tip_radius + tip_margin)
         #: switch collisions off in steps where no contact can exist (tests compare with False);
         #: only where every collision geom but the tip's is static (the windows know them all)
@@ -367,7 +371,9 @@ class Probe:
         of tip-centre travel where a contact is possible (``_GUARD`` included)."""
         if back:  # blocked start: the base goes where the finger can be
             origin = origin - back * direction
+        kept = self.data.qpos[self._kept[0]], self.data.qvel[self._kept[1]]  # copies
         mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._kept[0]], self.data.qvel[self._kept[1]] = kept  # a free object's
         self.physics.place_base(origin, direction)
         # What the robot knows: the search region (setpoint travel where it is slow, and where it
         # ends: once the finger, lagging by _lag, has left the region; 0 if the ray misses it).

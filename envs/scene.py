@@ -27,7 +27,7 @@
 
 :class:`SceneConfig` sets the timestep (and with it the contacts' ``solref``), the tip radius,
 travel, drive and frame size on the parsed files. Gravity is off: the object is fixed and the
-probe is driven, so weight plays no role.
+probe is driven, so weight plays no role (``object_dynamics="free"``: ``envs.object_dynamics``).
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from envs._mujoco import mjcf, mujoco
+from envs.object_dynamics import DEFAULT_DENSITY, add_free_joint, compensate_finger
 from envs.object_mjcf import CONDIM, FRICTION, object_mjcf
 from envs.table import TABLE_HALF_SIZE, TABLE_HEIGHT, TABLE_RGBA
 
@@ -96,6 +97,9 @@ class SceneConfig:
         framing: the orientations the cameras frame the object in: ``"upright"`` (any yaw) or
             ``"uniform"`` (any rotation), as the task's ``truth_orientation``.
         table: whether the scene has the ``table`` task's table top (``envs.table``).
+        free_object: the object on a free joint, gravity on (``envs.object_dynamics``; needs
+            ``table``); else static, no gravity.
+        object_density: the free object's density (kg/m^3; ``envs.object_dynamics``).
     """
 
     tip_radius: float = 0.004
@@ -109,6 +113,8 @@ class SceneConfig:
     multisamples: int = 0
     framing: str = "upright"
     table: bool = False
+    free_object: bool = False
+    object_density: float = DEFAULT_DENSITY
 
 
 def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -274,7 +280,9 @@ def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
     obj = _object_model(asset)
     obj.find("default", "collision").geom.solref = (2.0 * config.timestep, 1.0)
     obj.find("geom", "visual").rgba = OBJECT_RGBA
-    root.attach(obj)
+    frame = root.attach(obj)
+    if config.free_object:  # touches may push it (envs.object_dynamics)
+        add_free_joint(root, frame, asset.reference_mesh, config.object_density)
     _add_ghosts(root, root.find("default", "visual"), asset.visual_mesh_path)
     if config.table:
         _add_table(root, config)
@@ -327,7 +335,10 @@ def _scene_root(config: SceneConfig) -> mjcf.RootElement:
 def _attach_probe(root: mjcf.RootElement, config: SceneConfig) -> None:
     """Attach the probe on its mocap frame, parked above the object, pointing down, until the
     first touch places it."""
-    base = root.attach(_probe_model(config))
+    probe = _probe_model(config)
+    if config.free_object:  # gravity is on: the finger's servo sees no weight
+        compensate_finger(probe)
+    base = root.attach(probe)
     base.set_attributes(mocap=True, pos=(0.0, 0.0, 0.22), quat=(0, 1, 0, 0))
 
 

@@ -28,12 +28,21 @@ class StartSearch:
         object_body: the object body's id.
         contact_radius: radius (m) of the ball about the object body's origin outside which the
             tip cannot touch the object.
+        data: the scene's data, where a free object's pose is read (``envs.object_dynamics``;
+            a fixed object's is the model's ``body_pos``).
     """
 
-    def __init__(self, model, tip: int, mocap: int, object_body: int, contact_radius: float):
+    def __init__(
+        self, model, tip: int, mocap: int, object_body: int, contact_radius: float, data=None
+    ):
         self.model, self._tip, self._mocap = model, tip, mocap
         self._object_body, self.contact_radius = object_body, contact_radius
         self._scratch = mujoco.MjData(model)
+        free = model.body_jntnum[object_body] > 0 and data is not None
+        #: the live data and the qpos address of a free object's joint (None: fixed)
+        self._live = (
+            (data, int(model.jnt_qposadr[model.body_jntadr[object_body]])) if free else None
+        )
         bodies = model.geom_bodyid[(model.geom_contype != 0) | (model.geom_conaffinity != 0)]
         finger = model.geom_bodyid[tip]
         #: whether a collision geom other than the object's and the finger's exists (the table)
@@ -45,6 +54,9 @@ class StartSearch:
         whether or not it also overlaps the object)."""
         m, d = self.model, self._scratch
         d.qpos[:] = 0.0
+        if self._live is not None:  # the free object where it is now
+            live, a = self._live
+            d.qpos[a : a + 7] = live.qpos[a : a + 7]
         d.mocap_pos[self._mocap] = position
         mujoco.mju_quatZ2Vec(d.mocap_quat[self._mocap], direction)
         mujoco.mj_kinematics(m, d)
@@ -61,6 +73,9 @@ class StartSearch:
         the origin, else the nearest multiple of :data:`ARRIVAL_STEP` at which it is; None if
         the tip would overlap another geom than the object there or on the way (no move)."""
         center = self.model.body_pos[self._object_body]
+        if self._live is not None:
+            live, a = self._live
+            center = live.qpos[a : a + 3]
         far = float(np.linalg.norm(origin - center)) > self.contact_radius
         if far and not self.others:
             return 0.0  # the tip cannot reach any hull from here

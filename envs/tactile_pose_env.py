@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from collections.abc import Callable
 
@@ -12,8 +13,16 @@ from gymnasium import utils
 
 from envs._mujoco import mujoco
 from envs.actions import validate_action
-from envs.env_args import check_geometry, check_rendering, check_scalars, is_real
+from envs.env_args import check_geometry, check_rendering, check_scalars
 from envs.env_copies import episode_state, restore_episode
+from envs.env_rendering import EnvRendering
+from envs.object_dynamics import (
+    DEFAULT_DENSITY,
+    RESET_STEPS,
+    FreeObject,
+    check_dynamics,
+    moved,
+)
 from envs.objects import resolve_object
 from envs.probe import Probe, ProbeSettings
 from envs.render import SceneRenderer
@@ -23,7 +32,7 @@ from envs.table import search_spread, table_setup
 from envs.tasks import DEFAULT_TASK, draw_poses, resolve_task, task_info
 
 
-class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
+class TactilePoseEnv(EnvRendering, gymnasium.Env, utils.EzPickle):
     r"""Active tactile pose estimation: a probe finger touches an object fixed at an unknown pose.
 
     ## Description
@@ -96,7 +105,8 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     a value that does not exist: the key is left out; vector envs mask it as `_true_point`);
     `travel` finger position along the ray at the end of the approach, from the ray origin (m;
     negative after a blocked start); `sim_time` simulated duration of the touch, approach +
-    retract (s); `touches` steps so far.
+    retract (s; with a free object + its settling); `touches` steps so far; `object_moved` (2,)
+    [m, deg]: translation and rotation of the true pose since reset ([0, 0] for a fixed object).
 
     ## Rewards
     `-sim_time` of the touch: touches cost time, which is why they should be chosen well (a miss
@@ -137,6 +147,8 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     | `travel_limit` | 1.0 | (0, sqrt(3)] | longest travel along the ray (m; workspace diagonal) |
     | `tip_radius` | 0.004 | (0, min(r_obj/2, 0.05)] | radius of the spherical fingertip (m) |
     | `standoff` | 0.02 | >= 0 | search region's margin beyond the ball holding the object (m) |
+    | `object_dynamics` | `"fixed"` | | `"free"` (task `table` only): touches may push the object |
+    | `object_density` | 1000 | > 0 | the free object's density (kg/m^3; `envs.object_dynamics`) |
 
     All finite; a value out of bounds raises `ValueError` naming the keyword, before MuJoCo sees it
     (`envs.env_args`; *from the probe's physics, `envs.probe_bounds`, shown for the defaults).
@@ -146,10 +158,11 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     given as None (the default) take the task's values (`envs.tasks.TASKS`: `standard` = +-100 mm
     truth region, uniform orientation, +-50 mm / +-30 deg prior).
 
-    Physics: timestep 5 ms, implicitfast integrator, no gravity; see `envs.probe` for the guarded
-    move, how the contact point is corrected onto the surface and how steps are batched (using the
-    true geometry to batch steps where no contact can exist, which never changes the trajectory),
-    `envs.scene` for the model.
+    Physics: timestep 5 ms, implicitfast integrator, no gravity (with `object_dynamics="free"`:
+    gravity, a free joint on the object, its truth moving with it: `envs.object_dynamics`); see
+    `envs.probe` for the guarded move, how the contact point is corrected onto the surface and
+    how steps are batched (using the true geometry to batch steps where no contact can exist,
+    which never changes the trajectory), `envs.scene` for the model.
 
     ## Rendering
     `render()` returns uint8 (height, width, 3) through an offscreen renderer
@@ -203,6 +216,8 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         task: str = DEFAULT_TASK,
         truth_position_range: float | None = None,
         truth_orientation: str | None = None,
+        object_dynamics: str = "fixed",
+        object_density: float = DEFAULT_DENSITY,
     ):
         utils.EzPickle.__init__(self, **{k: v for k, v in locals().items() if k != "self"})
         self.task = resolve_task(
@@ -232,6 +247,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self.prior_translation_range = float(self.task.prior_translation_range)
         self.prior_rotation_range = math.radians(self.task.prior_rotation_range_deg)
         self.stable, table = table_setup(self.task, self.object_mesh)  # the table task only
+        check_dynamics(object_dynamics, object_density, self.stable is not None)
         self.task_info = task_info(self.task, self.noise_std, float(tip_radius), table)
         self.render_mode = render_mode
         config = SceneConfig(
@@ -242,13 +258,10 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
             height=int(height),
             framing="uniform" if self.stable else self.task.truth_orientation,
             table=self.stable is not None,
+            free_object=object_dynamics == "free",
+            object_density=float(object_density),
         )
-        scene, free_scene = self._scene_roots(config)
-        self.model = compile_scene(scene)
-        self.data = mujoco.MjData(self.model)
-        free = compile_scene(free_scene)  # the probe alone: contact-free steps
-        self.probe = Probe(self.model, self.data, settings, free)
-        self._object_body = self.probe.physics.object_body
+        self._build(config, settings)
         self._check_geometry(float(tip_radius), float(standoff))
         self._renderer = SceneRenderer(self.model, int(width), int(height), camera)
         self._camera_pos = self.model.cam_pos.copy()  # (ncam, 3) framed on the world origin
@@ -260,6 +273,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         )
         self._pose = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         self._prior = self._pose.copy()
+        self._start_pose = self._pose.copy()  # the true pose after reset (object_moved)
         self._touches = 0
 
     # ------------------------------------------------------------------ episode
@@ -274,11 +288,27 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         self._renderer.search_region = (self._prior[:3].copy(), reach)
         mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
+        if self._free is not None:  # the drawn stable pose, settled: the episode's truth
+            self._free.settle(RESET_STEPS)
+            self._pose = self._free.pose()
+        self._start_pose = self._pose.copy()
         self._touches = 0
         zeros = np.zeros(3)
         info = self._info(None, 0.0, 0.0)
         info["task"] = copy.deepcopy(self.task_info)  # new nested dicts (the table's) each time
         return self._obs(False, zeros, zeros, 0.0), info
+
+    def _build(self, config: SceneConfig, settings: ProbeSettings) -> None:
+        """The compiled scene, its data, the probe and, for a free object, its joint."""
+        scene, free_scene = self._scene_roots(config)
+        self.model = compile_scene(scene)
+        self.data = mujoco.MjData(self.model)
+        free = compile_scene(free_scene)  # the probe alone: contact-free steps
+        self.probe = Probe(self.model, self.data, settings, free)
+        self._object_body = self.probe.physics.object_body
+        self._free = None  # touches may push a free object (envs.object_dynamics)
+        if config.free_object:
+            self._free = FreeObject(self.model, self.data, self._object_body)
 
     def _scene_roots(self, config: SceneConfig) -> tuple:
         """The MJCF roots of the scene and of the probe-only scene (``envs.scene``); a subclass
@@ -297,9 +327,12 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
         )
 
     def _place_object(self) -> None:
-        """Fix the object at the true pose; the cameras keep their view of it (they move with
-        its position)."""
-        self.probe.physics.set_object_pose(self._pose[:3], self._pose[3:])
+        """Fix the object at the true pose (a free one: put it there at rest); the cameras keep
+        their view of it (they move with its position)."""
+        if self._free is not None:
+            self._free.set_pose(self._pose[:3], self._pose[3:])
+        else:
+            self.probe.physics.set_object_pose(self._pose[:3], self._pose[3:])
         self.model.cam_pos[:] = self._camera_pos + self._pose[:3]
         self._renderer.focus = self._pose[:3].copy()
 
@@ -313,6 +346,10 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
                 callback(renderer.render(data))
 
         touch = self.probe.touch(origin, direction, on_frame, self._frame_dt)
+        if self._free is not None:  # the object settles where the touch left it: the new truth
+            settled = self._free.settle() * float(self.model.opt.timestep)
+            touch = dataclasses.replace(touch, sim_time=touch.sim_time + settled)
+            self._pose = self._free.pose()
         self._touches += 1
         noise = self.np_random.normal(0.0, self.noise_std, 3)  # drawn every step: one stream
         if touch.contact:
@@ -335,6 +372,7 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     def _info(self, true_point: np.ndarray | None, travel: float, sim_time: float) -> dict:
         """The step's info; ``true_point`` only with a contact (None: the key is left out)."""
         info = {"object_pose": self._pose.copy()}
+        info["object_moved"] = moved(self._start_pose, self._pose) if self._free else np.zeros(2)
         if true_point is not None:
             info["true_point"] = true_point
         info.update(travel=float(travel), sim_time=float(sim_time), touches=self._touches)
@@ -349,46 +387,6 @@ class TactilePoseEnv(gymnasium.Env, utils.EzPickle):
     def __setstate__(self, state: dict) -> None:
         utils.EzPickle.__setstate__(self, state["ezpickle"])  # a fresh env from the arguments
         restore_episode(self, state["episode"])
-
-    # ---------------------------------------------------------------- rendering
-    def render(self):
-        """uint8 (height, width, 3) frame with ``render_mode="rgb_array"``, else None."""
-        if self.render_mode != "rgb_array":
-            return None
-        return self._renderer.render(self.data)
-
-    def set_overlay(self, estimate=None, initial=None, rays=(), points=(), marks=()) -> None:
-        """Set what later ``render()`` calls draw over the scene (paper Fig. 1 colours).
-
-        Args:
-            estimate: 4x4 T_world_object of the estimate, a green outline; None hides it.
-            initial: 4x4 T_world_object of the initial estimate, a blue outline; None hides it.
-            rays: iterable of (origin (3,), direction (3,)) pairs or (6,) arrays (m), orange
-                segments.
-            points: (N, 3) world points (m), e.g. the measured contacts, small black spheres.
-            marks: one (point (3,) m, hit bool) per touch, in order: a cyan ring at a hit's
-                contact, a magenta X at a miss's point, labelled with the touch number 1, 2, ...
-        """
-        self._renderer.set_overlay(
-            estimate=estimate, initial=initial, rays=rays, points=points, marks=marks
-        )
-
-    def set_frame_callback(
-        self, callback: Callable[[np.ndarray], None] | None, fps: float = 30.0
-    ) -> None:
-        """Call ``callback(frame)`` (uint8 (H, W, 3)) every 1/fps s of simulated time during each
-        touch (approach and retract) while set; None stops it. Needs ``render_mode="rgb_array"``."""
-        if callback is not None:
-            if not callable(callback):
-                raise ValueError(f"callback={callback!r}: expected a callable or None")
-            if self.render_mode != "rgb_array":
-                raise ValueError(
-                    f"frame callback needs render_mode='rgb_array', env has {self.render_mode!r}"
-                )
-            if not (is_real(fps) and math.isfinite(fps) and fps > 0):
-                raise ValueError(f"fps={fps!r}: expected a finite frame rate > 0 (1/s)")
-            self._frame_dt = 1.0 / float(fps)
-        self._frame_callback = callback
 
     def close(self) -> None:
         self._renderer.close()

@@ -16,7 +16,7 @@ from envs.objects import resolve_object
 from envs.tactile_pose_env import TactilePoseEnv
 
 OBS_KEYS = {"contact", "point", "normal", "force", "prior_pose"}
-INFO_KEYS = {"object_pose", "true_point", "travel", "sim_time", "touches"}  # with a contact
+INFO_KEYS = {"object_pose", "object_moved", "true_point", "travel", "sim_time", "touches"}  # hit
 
 
 @pytest.fixture(scope="module")
