@@ -155,6 +155,13 @@ def _add_task_arguments(p: Parser) -> None:
     )
     tip = RolloutSettings.tip_radius
     p.add_argument("--tip-radius", type=float, default=tip, help="probe tip radius (m)")
+    p.add_argument(
+        "--object-dynamics",
+        choices=("fixed", "free"),
+        default=RolloutSettings.object_dynamics,
+        help="free (with --task table): touches may push the object (envs/object_dynamics.py); "
+        "results.csv's object_moved_m / object_moved_deg columns say how far",
+    )
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -178,6 +185,7 @@ def _plan(args: argparse.Namespace):
         prior_translation_range=args.prior_translation_range,
         prior_rotation_range_deg=args.prior_rotation_range_deg,
         tip_radius=args.tip_radius,
+        object_dynamics=args.object_dynamics,
         preset=args.preset,
         touches=args.touches,
         candidates=args.candidates,

@@ -6,7 +6,8 @@ touch) and writes
 - ``summary.md``: the task and the success metric (ADD < 1 cm for objects without symmetry,
   ADI = ADD-S < 1 cm for symmetric ones: the BOP convention, Hinterstoisser et al. 2012); the
   answer table (:func:`agents.harness.comparison.answer_table`: touches to 1 cm, success@15 and
-  paired tests, by the success metric); per agent, median [IQR] of ADD, ADI, rotation error
+  paired tests, by the success metric); for a free object that moved, how far and the success
+  in those runs (:mod:`agents.harness.moved`); per agent, median [IQR] of ADD, ADI, rotation error
   (modulo the object's symmetry) and position error at touch checkpoints
   (:func:`agents.harness.tables.metric_table`); the ICP baseline on each agent's own touches
   (:func:`agents.harness.tables.icp_tables`); success rates, touches needed and timing, with the
@@ -28,6 +29,7 @@ from pathlib import Path
 from agents.harness.claims import PAPER_CRITERIA, check_claims
 from agents.harness.comparison import answer_table
 from agents.harness.failures import failure_lines
+from agents.harness.moved import moved_lines
 from agents.harness.plots import plot_adi_boxplots, plot_error_boxplots, plot_errors_vs_touches
 from agents.harness.results import LABELS, METRIC_NAMES, Results, load_results, success_column
 from agents.harness.results_dir import write_text_atomic
@@ -108,6 +110,7 @@ def summary_markdown(
         "",
         *answer_table(res, LABELS, success_metric),
         "",
+        *moved_lines(res, success_metric),  # a free object that moved only
         "## ADD",
         "",
         *metric_table(res, "add_m", mm, "mm"),

@@ -67,6 +67,12 @@ METRICS = (
     "converged",
 )
 ICP_METRICS = ("icp_pos_err_m", "icp_rot_err_deg", "icp_add_m", "icp_adi_m")
+MOVED_METRICS = ("object_moved_m", "object_moved_deg")
+"""How far the true pose moved since reset (m, deg; ``object_dynamics="free"``); 0 in a file
+written before the columns existed (:data:`OLD_COLUMNS`), whose object was fixed, or where the
+cells are empty."""
+OLD_COLUMNS = tuple(c for c in CSV_COLUMNS if c not in MOVED_METRICS)
+"""The header of ``results.csv`` before :data:`MOVED_METRICS` (still loaded)."""
 
 
 @dataclass
@@ -78,7 +84,7 @@ class Results:
         touches: (T,) touch counts 1..T present in the CSV.
         runs: (R,) run indices present.
         data: ``data[criterion][metric]`` -> (R, T) float array for every metric in
-            :data:`METRICS` and :data:`ICP_METRICS`.
+            :data:`METRICS`, :data:`ICP_METRICS` and :data:`MOVED_METRICS`.
         seeds: ``seeds[criterion]`` -> (R,) int64 per-run seed, -1 for a run not in the CSV
             (empty when built by hand).
     """
@@ -98,11 +104,12 @@ class Results:
 
 
 def load_results(csv_path: str | Path) -> Results:
-    """Read ``results.csv`` into :class:`Results`; ValueError on a wrong header or no rows."""
+    """Read ``results.csv`` into :class:`Results`; ValueError on a wrong header or no rows (the
+    header :data:`OLD_COLUMNS` loads with 0 for :data:`MOVED_METRICS`)."""
     path = Path(csv_path)
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
-        if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
+        if tuple(reader.fieldnames or ()) not in (CSV_COLUMNS, OLD_COLUMNS):
             raise ValueError(f"{path}: header {reader.fieldnames} != expected {list(CSV_COLUMNS)}")
         rows = list(reader)
     if not rows:
@@ -112,7 +119,8 @@ def load_results(csv_path: str | Path) -> Results:
     runs = np.array(sorted({int(r["run"]) for r in rows}))
     touches = np.array(sorted({int(r["touch"]) for r in rows}))
     shape = (len(runs), len(touches))
-    data = {c: {m: np.full(shape, np.nan) for m in METRICS + ICP_METRICS} for c in criteria}
+    columns = METRICS + ICP_METRICS + MOVED_METRICS
+    data = {c: {m: np.full(shape, np.nan) for m in columns} for c in criteria}
     seeds = {c: np.full(len(runs), -1, dtype=np.int64) for c in criteria}
     run_idx = {int(r): i for i, r in enumerate(runs)}
     touch_idx = {int(t): i for i, t in enumerate(touches)}
@@ -121,6 +129,8 @@ def load_results(csv_path: str | Path) -> Results:
         seeds[r["criterion"]][cell[0]] = int(r["seed"])
         for m in METRICS + ICP_METRICS:
             data[r["criterion"]][m][cell] = float(r[m])
+        for m in MOVED_METRICS:  # absent or empty (an older or hand-written file): fixed, 0
+            data[r["criterion"]][m][cell] = float(r.get(m) or 0.0)
     return Results(criteria=criteria, touches=touches, runs=runs, data=data, seeds=seeds)
 
 

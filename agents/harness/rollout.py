@@ -19,12 +19,12 @@ from typing import Protocol
 
 import numpy as np
 from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation
 
 from agents import AGENT_NAMES, BELIEF_AGENTS, IcpEstimator, Task, agent_settings, make_agent
 from agents.base import TactileAgent, diagnostic
 from agents.checks import check_integers, check_reals
 from agents.config import get_preset
+from agents.harness.episode_metrics import rotation_nees
 from agents.registry import check_reset_agent
 from agents.task import DEFAULT_NOISE_STD, DEFAULT_TIP_RADIUS
 from tiqf import metrics
@@ -50,6 +50,8 @@ CSV_COLUMNS = (
     "converged",
     "reachable",
     "arm_contact",
+    "object_moved_m",
+    "object_moved_deg",
 )
 """Columns of ``results.csv``, in order: the design's columns (``rot_err_deg`` taken modulo the
 object's declared symmetry, ``meta.json``; ADD and ADI both kept), the ICP baseline extras, then
@@ -59,7 +61,8 @@ of it; 3 on average when consistent), and
 ``converged``: 1 if the agent says it is sure of its estimate (``agent.converged``), 0 if not,
 NaN for agents that say nothing; ``reachable`` and ``arm_contact`` (0/1): the env's
 ``info["reachable"]`` and ``info["arm_contact"]`` (``TactilePoseArm-v0``; 1 and 0 for an env
-without an arm)."""
+without an arm); ``object_moved_m``, ``object_moved_deg``: how far the object's true pose is from
+the pose after reset (``info["object_moved"]``; 0 for a fixed object)."""
 
 ENV_IDS = ("TactilePose-v0", "TactilePoseArm-v0")
 """The envs the harness runs (``envs``)."""
@@ -91,6 +94,8 @@ class RolloutSettings:
         width, height: video frame size (pixels, multiples of 16).
         fps: video frames per second of simulated time (20: smooth enough for a probe moving
             at 0.2-1 m/s, and a 30-touch video renders in ~25 s on one CPU core).
+        object_dynamics: the env's ``"fixed"`` (default) or ``"free"`` (``table`` task: touches
+            may push the object; the rows' errors are against its current pose).
 
     The agents are told the task through the env's reset ``info["task"]``
     (:meth:`task_info` gives the same dict without an env).
@@ -111,6 +116,7 @@ class RolloutSettings:
     width: int = 640
     height: int = 480
     fps: float = 20.0
+    object_dynamics: str = "fixed"
 
     def __post_init__(self) -> None:
         positive = ("touches", "candidates", "n_metric_points", "width", "height")
@@ -118,6 +124,8 @@ class RolloutSettings:
         check_reals(self, ("noise_std", "fps"), strict=True)  # m, frames per s
         if self.env not in ENV_IDS:
             raise ValueError(f"env={self.env!r}: expected one of {', '.join(ENV_IDS)}")
+        if self.object_dynamics not in ("fixed", "free"):
+            raise ValueError(f"object_dynamics={self.object_dynamics!r}: expected fixed or free")
         get_preset(self.preset)
         Task.from_info(self.task_info())  # validates the task, its ranges and the tip radius
 
@@ -137,6 +145,7 @@ class RolloutSettings:
             "width": self.width,
             "height": self.height,
             "max_episode_steps": self.touches,
+            "object_dynamics": self.object_dynamics,
         }
 
     def task_info(self) -> dict:
@@ -224,30 +233,6 @@ def metric_points(mesh, n: int) -> np.ndarray:
     rng = np.random.default_rng(METRIC_POINTS_SEED)
     points, _ = trimesh.sample.sample_surface(mesh, n, seed=rng)
     return np.asarray(points, dtype=np.float64)
-
-
-def rotation_nees(agent: TactileAgent, T_gt: np.ndarray, symmetry: dict | None = None) -> float:
-    """eᵀ P⁻¹ e of the agent's rotation estimate: e = log(R̂ᵀ R) (3,) rad (body frame), R the
-    truth's rotation modulo the object's ``symmetry`` (the keyword arguments of
-    :func:`tiqf.metrics.rotation_error_sym_deg`; the equivalent closest to R̂), P =
-    ``agent.rotation_covariance()`` (3, 3) rad²; NaN if P is not positive definite or the agent
-    has no ``rotation_covariance`` (an optional diagnostic)."""
-
-    covariance = diagnostic(agent, "rotation_covariance")
-    if covariance is None:
-        return float("nan")
-    R_est = agent.estimate[:3, :3]
-    R = metrics.closest_symmetric_rotation(T_gt[:3, :3], R_est, **(symmetry or {}))
-    e = Rotation.from_matrix(R_est.T @ R).as_rotvec()
-    P = np.asarray(covariance(), dtype=np.float64)
-    if P.shape != (3, 3) or not np.all(np.isfinite(P)):
-        return float("nan")
-    try:
-        L = np.linalg.cholesky(P)
-    except np.linalg.LinAlgError:
-        return float("nan")
-    z = np.linalg.solve(L, e)  # L z = e, so zᵀz = eᵀ P⁻¹ e
-    return float(z @ z)
 
 
 class EpisodeHooks(Protocol):
@@ -352,6 +337,7 @@ class EpisodeRunner:
             if hooks is not None:
                 hooks.before_touch(touch, action, agent)
             obs, _, _, _, info = self.env.step(action)
+            T_gt = pose_to_matrix(np.asarray(info["object_pose"], dtype=np.float64))  # it may move
             agent.observe(obs)
             contact = int(obs["contact"])
             if contact:
@@ -378,6 +364,8 @@ class EpisodeRunner:
                 "converged": _converged(agent),
                 "reachable": int(info.get("reachable", True)),
                 "arm_contact": int(info.get("arm_contact", False)),
+                "object_moved_m": float(info.get("object_moved", (0.0, 0.0))[0]),
+                "object_moved_deg": float(info.get("object_moved", (0.0, 0.0))[1]),
             }
             rows.append(row)
             if hooks is not None:
