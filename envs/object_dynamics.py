@@ -8,6 +8,7 @@ used. With ``"free"`` (a task with a table only: without one the object would fa
 - its mass is the reference mesh's volume times ``object_density`` (kg/m^3, default
   :data:`DEFAULT_DENSITY`), its centre of mass and inertia tensor those of the mesh as a solid
   of that density (trimesh's mass properties), written as the body's ``inertial``;
+- an object pushed off the table falls onto a hidden floor (:data:`FLOOR_HEIGHT`);
 - its contacts with the table have the scene's friction (``envs.object_mjcf.FRICTION``: sliding
   0.3, torsional 0.005, rolling 1e-4; the table's geom has the same), ``condim`` 3;
 - its state (qpos, qvel of the free joint) persists across touches (``envs.probe`` keeps every
@@ -34,6 +35,9 @@ DYNAMICS = ("fixed", "free")
 #: water's density is their order, neither a hollow shell's nor a metal's.
 DEFAULT_DENSITY = 1000.0
 GRAVITY = (0.0, 0.0, -9.81)  #: m/s^2, world frame (z up)
+#: m: a floor (an infinite plane, hidden) at the workspace's bottom, where an object pushed off
+#: the table comes to rest instead of falling for ever
+FLOOR_HEIGHT = -0.5
 SETTLE_SPEED = 1e-3  #: m/s: the object counts as at rest below this speed of its origin ...
 SETTLE_SPIN = 1e-2  #: rad/s: ... and this angular speed
 SETTLE_STEPS = 400  #: at most this many physics steps of settling (2 s at the 5 ms step)
@@ -58,11 +62,12 @@ def check_dynamics(object_dynamics, object_density, table: bool) -> None:
         raise ValueError(f"object_density={object_density!r}: expected a finite number > 0 kg/m^3")
 
 
-def add_free_joint(root, frame, mesh, density: float) -> None:
+def add_free_joint(root, frame, mesh, density: float, table_geom: dict) -> None:
     """Make the object attached at ``frame`` (the attachment frame of ``root``, a
     ``dm_control.mjcf`` root) free: a free joint, the ``inertial`` of ``mesh`` (a watertight
     trimesh in the object frame, m) as a solid of ``density`` kg/m^3, gravity on and the
-    probe's finger (``probe/finger``, attached later or before) gravity-compensated."""
+    probe's finger (``probe/finger``, attached later or before) gravity-compensated, and the
+    floor (:data:`FLOOR_HEIGHT`), with the contact parameters of ``table_geom`` (a dict)."""
     if not mesh.is_watertight:
         raise ValueError("object_dynamics='free' needs a watertight reference mesh (its volume)")
     mass = float(mesh.volume) * density  # m = V rho
@@ -76,6 +81,8 @@ def add_free_joint(root, frame, mesh, density: float) -> None:
         fullinertia=(*full, inertia[1, 2]),
     )
     root.option.gravity = GRAVITY
+    floor = {"type": "plane", "size": (0.0, 0.0, 1.0), "pos": (0.0, 0.0, FLOOR_HEIGHT)}
+    root.worldbody.add("geom", name="floor", group=3, **(table_geom | floor))
 
 
 def compensate_finger(probe) -> None:

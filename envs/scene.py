@@ -282,12 +282,25 @@ def build_scene(asset, config: SceneConfig) -> mjcf.RootElement:
     obj.find("geom", "visual").rgba = OBJECT_RGBA
     frame = root.attach(obj)
     if config.free_object:  # touches may push it (envs.object_dynamics)
-        add_free_joint(root, frame, asset.reference_mesh, config.object_density)
+        mesh, contact = asset.reference_mesh, _contact_attributes(config)
+        add_free_joint(root, frame, mesh, config.object_density, contact)
     _add_ghosts(root, root.find("default", "visual"), asset.visual_mesh_path)
     if config.table:
         _add_table(root, config)
     _attach_probe(root, config)
     return root
+
+
+def _contact_attributes(config: SceneConfig) -> dict:
+    """The table's contact parameters: those of the object's hulls (``envs.object_mjcf``)."""
+    return {
+        "contype": 1,
+        "conaffinity": 1,
+        "condim": CONDIM,
+        "friction": FRICTION,
+        "solref": (2.0 * config.timestep, 1.0),
+        "density": 0,
+    }
 
 
 def _add_table(root: mjcf.RootElement, config: SceneConfig) -> None:
@@ -302,12 +315,7 @@ def _add_table(root: mjcf.RootElement, config: SceneConfig) -> None:
         size=half,
         rgba=TABLE_RGBA,
         group=2,
-        contype=1,
-        conaffinity=1,
-        condim=CONDIM,
-        friction=FRICTION,
-        solref=(2.0 * config.timestep, 1.0),
-        density=0,
+        **_contact_attributes(config),
     )
 
 
