@@ -158,3 +158,15 @@ def test_arm_env_free_moves_and_replans_with_the_moved_object():
     assert set(info) >= {"object_moved", "reachable", "arm_contact"}
     np.testing.assert_array_equal(info["object_moved"], [0.0, 0.0])
     env.close()
+
+
+def test_an_object_off_the_table_comes_to_rest_on_the_floor(free_env):
+    from envs.object_dynamics import FLOOR_HEIGHT
+
+    _, info = free_env.reset(seed=0)
+    free_env._free.set_pose(np.array([0.6, 0.0, 0.05]), info["object_pose"][3:])  # past the edge
+    free_env.data.qvel[free_env._free.vadr] = 0.01  # m/s: on its way (at rest it stays put)
+    _, _, _, _, info1 = free_env.step(np.array([0.0, 0.0, 0.4, 0.0, 0.0, 1.0]))  # a miss
+    assert FLOOR_HEIGHT < info1["object_pose"][2] < FLOOR_HEIGHT + 0.1  # its centroid above it
+    speed, spin = free_env._free.speeds()
+    assert speed < SETTLE_SPEED and spin < SETTLE_SPIN
