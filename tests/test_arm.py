@@ -277,3 +277,36 @@ def test_the_readme_arm_picture_script_draws_the_marks():
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.std() > 10.0
     marks = [np.all(np.abs(frame.astype(int) - c) < 30, axis=2).sum() for c in (HIT_RGB, MISS_RGB)]
     assert sum(marks) > 20  # two marks, a few dozen pixels each
+
+
+@pytest.mark.slow  # over 1 s
+def test_a_users_base_agent_on_the_arm_gets_the_reach_filter():
+    """A user's agent with a ``ray_filter`` (a BaseAgent subclass) takes only reachable rays
+    too: the harness hands it the arm's ``reachable`` as it does the bundled agents."""
+    from agents import make_agent, registry
+    from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings
+
+    def factory(mesh, rng, task=None, **fields):
+        return make_agent("random", mesh, rng, task=task, **fields)
+
+    seen = []
+
+    class Hooks:
+        def on_reset(self, obs, info, agent):
+            seen.append(agent.ray_filter)
+
+        def before_touch(self, *args):
+            pass
+
+        def after_touch(self, touch, obs, info, agent, row):
+            seen.append(row["reachable"])
+
+    registry.register("users_random", factory)
+    try:
+        settings = RolloutSettings(env="TactilePoseArm-v0", task="table", touches=3)
+        runner = EpisodeRunner(settings)
+        runner.run(EpisodeSpec(criterion="users_random", run=0, seed=3), Hooks())
+    finally:
+        registry.unregister("users_random")
+    assert seen[0] is not None  # the env's reachable, not "every ray"
+    assert all(r == 1 for r in seen[1:])  # every chosen ray could be made

@@ -327,6 +327,8 @@ class EpisodeRunner:
             agent = make_agent(spec.criterion, self.mesh, rng, task=info["task"])
             agent.reset(obs, info)
             check_reset_agent(agent, spec.criterion)
+            if hasattr(agent, "ray_filter"):  # e.g. a BaseAgent subclass: the arm's reach too
+                agent.ray_filter = self._ray_filter
         T_icp = pose_to_matrix(np.asarray(obs["prior_pose"], dtype=np.float64))
         self.icp.reset(T_icp)
         if hooks is not None:
