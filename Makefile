@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test test-fast fuzz objects tasks ycb arm paper lint format bench assets readme clean
+.PHONY: demo test test-fast fuzz objects tasks ycb arm arm-free paper lint format bench assets readme clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -37,6 +37,12 @@ arm: $(STAMP)
 	$(BIN)/python scripts/rollouts.py --env TactilePoseArm-v0 --object ycb-slide --task table \
 		--criteria prior,random,mi,mi_random --runs 30 --touches 15 --videos 0 --seed 0 \
 		--out docs/arm_table --overwrite
+
+# The same runs with a free object (touches may push it; the same seeds as docs/arm_table).
+arm-free: $(STAMP)
+	$(BIN)/python scripts/rollouts.py --env TactilePoseArm-v0 --object ycb-slide --task table \
+		--criteria prior,random,mi,mi_random --runs 30 --touches 15 --videos 0 --seed 0 \
+		--object-dynamics free --out docs/arm_table_free --overwrite
 
 paper: $(STAMP)
 	$(BIN)/python scripts/rollouts.py \

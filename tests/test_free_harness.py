@@ -78,6 +78,22 @@ def test_moved_section_counts_runs_medians_and_success(tmp_path):
     assert "## The object moved" in summary_markdown(res, DIAMETER)
 
 
+def test_objects_summary_puts_the_moved_section_after_its_object(tmp_path):
+    from agents.harness.comparison import objects_markdown
+    from agents.harness.results import LABELS
+
+    moved = {"mi": np.full((4, 5), 0.002), "random": np.zeros((4, 5))}
+    _write(tmp_path / "free.csv", CSV_COLUMNS, moved)
+    _write(tmp_path / "fixed.csv", CSV_COLUMNS)
+    tables = {"free": load_results(tmp_path / "free.csv")}
+    tables["fixed"] = load_results(tmp_path / "fixed.csv")
+    extra = {n: moved_lines(r) for n, r in tables.items()}
+    text = objects_markdown(tables, LABELS, None, extra)
+    assert text.count("## The object moved") == 1
+    assert text.index("## free") < text.index("## The object moved") < text.index("## fixed")
+    assert objects_markdown(tables, LABELS) == objects_markdown(tables, LABELS, None, {})
+
+
 def test_settings_pass_object_dynamics_to_the_env():
     assert RolloutSettings().env_kwargs()["object_dynamics"] == "fixed"
     free = RolloutSettings(task="table", object_dynamics="free")

@@ -207,7 +207,10 @@ def _p(p: float) -> str:
 
 
 def objects_markdown(
-    results: dict[str, Results], labels: dict[str, str], metrics: dict[str, str] | None = None
+    results: dict[str, Results],
+    labels: dict[str, str],
+    metrics: dict[str, str] | None = None,
+    extra: dict[str, list[str]] | None = None,
 ) -> str:
     """Markdown of the answer table of each object, each by its own success metric.
 
@@ -218,8 +221,10 @@ def objects_markdown(
         metrics: an object's name -> its success metric ("add" or "adi", from the object's
             symmetry); an object left out is measured by "add". A name not in ``results`` or an
             unknown metric raises ValueError.
+        extra: an object's name -> markdown lines put after its table (e.g. a free object's
+            :func:`agents.harness.moved.moved_lines`); none for an object left out.
     """
-    metrics = dict(metrics or {})
+    metrics, extra = dict(metrics or {}), dict(extra or {})
     unknown = sorted(set(metrics) - set(results))
     if unknown:
         raise ValueError(f"metrics names objects {unknown} not in results {sorted(results)}")
@@ -234,4 +239,5 @@ def objects_markdown(
             "",
         ]
         out += answer_table(res, labels, metric) + [""]
+        out += extra.get(name, [])
     return "\n".join(out)

@@ -79,6 +79,7 @@ def execute_objects(
 
 def _execute(plan: ObjectsPlan, progress) -> list[BatchResult]:
     from agents.harness.comparison import objects_markdown
+    from agents.harness.moved import moved_lines
     from agents.harness.results import LABELS, load_results
 
     if plan.existing == "overwrite":
@@ -89,7 +90,8 @@ def _execute(plan: ObjectsPlan, progress) -> list[BatchResult]:
     results = [execute_batch(p, progress) for p in plan.plans]
     tables = {n: load_results(r.csv_path) for n, r in zip(plan.names, results, strict=True)}
     metrics = {n: p.cfg["success_metric"] for n, p in zip(plan.names, plan.plans, strict=True)}
-    rd.write_text_atomic(plan.out / "summary.md", objects_markdown(tables, LABELS, metrics))
+    moved = {n: moved_lines(tables[n], metrics[n]) for n in plan.names}  # a free object's
+    rd.write_text_atomic(plan.out / "summary.md", objects_markdown(tables, LABELS, metrics, moved))
     return results
 
 
