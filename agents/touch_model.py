@@ -86,35 +86,64 @@ def tip_travel(
     return distance - tip_radius / cos_inc, cos_inc  # s − r / cos θ
 
 
+NORMAL_SCALE = 0.005
+"""λ (m per unit of normal difference) of :class:`Surface`'s oriented lookup: a sample whose
+normal is opposite to the measured one (|n − m| = 2) counts as 2λ = 1 cm farther away."""
+
+
 class Surface:
     """Distance to the object's surface from dense samples with normals (object frame).
 
-    The distance of a point p to the surface is taken from its nearest sample q (normal n) as
+    The distance of a point p to the surface is taken from its sample q (normal n) as
     max(|(p − q)·n|, |p − q| − g), g the median sample spacing: the distance to q's tangent
     plane on smooth parts (no discretization floor, so 5000 samples do what 20 000 nearest-sample
     distances did, at half the query time) and the distance to q past edges and corners.
 
+    Which sample: with the contact's measured normal m, the sample nearest in position *and*
+    normal, argmin_q |p − q|² + λ² |m − n_q|² (λ = ``normal_scale``); else the nearest. On a wall
+    thinner than the noise (a mug's, 2–3 mm at 5 mm noise) the nearest sample of a contact on the
+    outside is often on the inside, its normal opposite to the measured one: measured on the YCB
+    mug at its true pose, 29 % of the contacts (21 % at the noise-free point), against 0 % on the
+    bunny, and each cost the true pose ~3 nats of the normal factor.
+
     Args:
         mesh: the reference surface (m). n_points: samples (fixed seed 0: never the caller's rng).
+        normal_scale: λ (m; 0: the nearest sample in position only).
     """
 
-    def __init__(self, mesh, n_points: int = 5000) -> None:
+    def __init__(self, mesh, n_points: int = 5000, normal_scale: float = NORMAL_SCALE) -> None:
         from scipy.spatial import cKDTree
 
         from agents.samples import even_samples
 
+        if not (np.isfinite(normal_scale) and normal_scale >= 0.0):
+            raise ValueError(f"normal_scale={normal_scale!r}: expected a finite length >= 0 m")
         points, faces = even_samples(mesh, n_points, 0)
         self.points = points  # (M, 3) m
         self.normals = np.asarray(mesh.face_normals)[faces]  # (M, 3) outward unit normals
         self.tree = cKDTree(self.points, leafsize=24)  # the same answers as 16, found faster
         self.gap = float(np.median(self.tree.query(self.points[:2000], k=2)[0][:, 1]))  # g, m
+        self.normal_scale = float(normal_scale)
+        oriented = np.hstack([self.points, self.normal_scale * self.normals])  # (M, 6) [q, λ n]
+        self._oriented = cKDTree(oriented, leafsize=24) if self.normal_scale > 0.0 else None
 
-    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distance (P,) m to the surface and the outward normal (P, 3) of the nearest sample,
-        for object-frame points (P, 3)."""
-        dist, index = self.tree.query(points)
-        n = self.normals[index]
-        plane = np.abs(np.einsum("ij,ij->i", points - self.points[index], n))  # |(p − q)·n|
+    def nearest(
+        self, points: np.ndarray, normals: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Distance (P,) m to the surface and the outward normal (P, 3) of the sample of
+        object-frame points (P, 3): with measured unit ``normals`` (P, 3) (object frame; a zero
+        row: none) the sample nearest in position and normal, else the nearest (class doc)."""
+        if normals is None or self._oriented is None:
+            _, index = self.tree.query(points)
+        else:
+            index = np.empty(len(points), dtype=np.intp)
+            has = np.any(normals != 0.0, axis=1)
+            six = np.hstack([points[has], self.normal_scale * normals[has]])  # [p, λ m]
+            index[has] = self._oriented.query(six)[1]
+            index[~has] = self.tree.query(points[~has])[1]
+        q, n = self.points[index], self.normals[index]
+        dist = np.linalg.norm(points - q, axis=1)  # |p − q|
+        plane = np.abs(np.einsum("ij,ij->i", points - q, n))  # |(p − q)·n|
         return np.maximum(plane, dist - self.gap), n
 
 
@@ -137,7 +166,8 @@ def touch_log_likelihood(
 
     Contact at measured point p with measured normal m:
     log[(1 − ε) N(δ_k; 0, s²) V_k F_k + ε U] with δ_k the distance of p from the
-    surface of T_k and n_k the normal there (nearest surface sample), V_k = (1 − η) vMF(m; n_k, κ)
+    surface of T_k and n_k the normal there (:class:`Surface`: the sample nearest p in position
+    and normal), V_k = (1 − η) vMF(m; n_k, κ)
     + η / 4π the robust normal factor, s = ``sensor.std``, U a
     uniform density over 0.5 m, and the free-space factor F_k = ``miss_eps`` where the probe
     would have touched T_k more than 3 s + r earlier along the ray (the tip stops r / cos θ
@@ -157,15 +187,15 @@ def touch_log_likelihood(
     s2 = sensor.std**2
     R, t = poses[:, :3, :3], poses[:, :3, 3]
     p_obj = (p[None] - t[:, None]) @ R  # (K, n, 3) Rᵀ(p − t), object frame
-    dist, n_obj = surface.nearest(p_obj.reshape(-1, 3))
+    m_len = np.linalg.norm(m, axis=1)
+    use = np.isfinite(m_len) & (m_len > 0.0)
+    m_unit = np.where(use[:, None], m / np.where(use, m_len, 1.0)[:, None], 0.0)
+    m_obj = m_unit[None] @ R  # (K, n, 3) Rᵀ m (a zero row: no normal)
+    dist, n_obj = surface.nearest(p_obj.reshape(-1, 3), m_obj.reshape(-1, 3))
     dist, n_obj = dist.reshape(K, -1), n_obj.reshape(K, -1, 3)
     log_n = -0.5 * dist**2 / s2 - 0.5 * np.log(2.0 * np.pi * s2)  # log N(δ_k; 0, s²)
     kappa = sensor.normal_kappa
-    m_len = np.linalg.norm(m, axis=1)
-    use = np.isfinite(m_len) & (m_len > 0.0)
     if kappa > 0.0 and use.any():
-        m_unit = np.where(use[:, None], m / np.where(use, m_len, 1.0)[:, None], 0.0)
-        m_obj = m_unit[None] @ R  # (K, n, 3) Rᵀ m
         log_c = np.log(kappa / (2.0 * np.pi * (1.0 - np.exp(-2.0 * kappa))))  # vMF on S², shifted
         nm = n_obj * m_obj  # (K, n, 3); n_k·m summed as np.sum sums, at a tenth the time:
         log_v = log_c + kappa * (nm[..., 0] + nm[..., 1] + nm[..., 2] - 1.0)  # log vMF(m; n_k, κ)
