@@ -101,10 +101,9 @@ class Surface:
 
     Which sample: with the contact's measured normal m, the sample nearest in position *and*
     normal, argmin_q |p − q|² + λ² |m − n_q|² (λ = ``normal_scale``); else the nearest. On a wall
-    thinner than the noise (a mug's, 2–3 mm at 5 mm noise) the nearest sample of a contact on the
-    outside is often on the inside, its normal opposite to the measured one: measured on the YCB
-    mug at its true pose, 29 % of the contacts (21 % at the noise-free point), against 0 % on the
-    bunny, and each cost the true pose ~3 nats of the normal factor.
+    thinner than the noise (a mug's) the nearest sample of a contact on the outside is often on
+    the inside, its normal opposite to the measured one, and the normal factor then counts the
+    true pose as unlikely (the README's model section has the measurements).
 
     Args:
         mesh: the reference surface (m). n_points: samples (fixed seed 0: never the caller's rng).
