@@ -114,3 +114,43 @@ def test_free_rollout_rows_follow_the_moving_truth():
     for r in rows:
         assert np.isfinite(r["object_moved_m"]) and r["object_moved_m"] >= 0.0
         assert np.isfinite(r["object_moved_deg"]) and r["object_moved_deg"] >= 0.0
+
+
+class _Refusing:
+    """A user's agent that refuses every observation (as a task's bounds refuse a contact
+    where the object cannot be) and touches straight down at the prior."""
+
+    def __init__(self, mesh, rng, task=None, **fields):
+        self.estimate, self.refused = np.eye(4), 0
+
+    def reset(self, obs, info):
+        self.estimate = np.eye(4)
+        self.estimate[:3, 3] = obs["prior_pose"][:3]
+
+    def act(self):
+        return np.concatenate([self.estimate[:3, 3] + [0.0, 0.0, 0.2], [0.0, 0.0, -1.0]])
+
+    def observe(self, obs):
+        self.refused += 1
+        raise ValueError("obs['point'] is farther than the object reaches within the task")
+
+
+@pytest.mark.slow  # 0.6 s to build the envs
+@pytest.mark.parametrize("dynamics", ["fixed", "free"])
+def test_a_refused_touch_is_left_out_with_a_free_object_only(dynamics):
+    from agents import registry
+
+    registry.register("refusing", _Refusing)
+    try:
+        settings = RolloutSettings(task="table", object_dynamics=dynamics, touches=2)
+        runner = EpisodeRunner(settings)
+        spec = EpisodeSpec(criterion="refusing", run=0, seed=1)
+        if dynamics == "fixed":  # cannot happen by the task's geometry: a bug, raised
+            with pytest.raises(ValueError, match="farther than the object reaches"):
+                runner.run(spec)
+        else:  # the object may have been pushed there: the episode goes on
+            rows = runner.run(spec)
+            assert [r["touch"] for r in rows] == [1, 2]
+        runner.close()
+    finally:
+        registry.unregister("refusing")

@@ -340,7 +340,7 @@ class EpisodeRunner:
                 hooks.before_touch(touch, action, agent)
             obs, _, _, _, info = self.env.step(action)
             T_gt = pose_to_matrix(np.asarray(info["object_pose"], dtype=np.float64))  # it may move
-            agent.observe(obs)
+            self._observe(agent, obs)
             contact = int(obs["contact"])
             if contact:
                 T_icp = self.icp.update(np.asarray(obs["point"], dtype=np.float64)[None])
@@ -373,6 +373,17 @@ class EpisodeRunner:
             if hooks is not None:
                 hooks.after_touch(touch, obs, info, agent, row)
         return rows
+
+    def _observe(self, agent: TactileAgent, obs: dict) -> None:
+        """``agent.observe(obs)``. With a free object a touch the agent refuses (ValueError: a
+        contact where its task says the object cannot be, because a touch pushed it there) is
+        left out and the episode goes on, as ``observe`` allows (a refusal changes nothing); a
+        fixed object's refusal is raised."""
+        try:
+            agent.observe(obs)
+        except ValueError:
+            if self.settings.object_dynamics != "free":
+                raise
 
     def close(self) -> None:
         self.env.close()
