@@ -2,19 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-import pathlib
-
 import numpy as np
-
-PATH = pathlib.Path(__file__).resolve().parents[1] / "docs" / "examples" / "search_bound.py"
+from _examples import load_example
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("search_bound", PATH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example("search_bound")
 
 
 def test_greedy_coverage_grows_and_stays_under_the_single_ray_bound():

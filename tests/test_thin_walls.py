@@ -2,17 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
-import pathlib
-
-PATH = pathlib.Path(__file__).resolve().parents[1] / "docs" / "examples" / "thin_walls.py"
+from _examples import load_example
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("thin_walls", PATH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example("thin_walls")
 
 
 def test_on_a_thick_object_no_contact_is_scored_on_the_far_side():
