@@ -40,6 +40,7 @@ import trimesh
 from agents.base import BaseAgent, Decision
 from agents.belief import PoseBelief, SensorModel, tip_travel
 from agents.belief_moves import MoveKernel
+from agents.candidates import SurfaceAim
 from agents.config import MIN_INCIDENCE_COS, BeliefAgentConfig, Configured
 from agents.geometry import RayCaster, hypothetical_contacts
 from agents.information import touch_information
@@ -157,7 +158,12 @@ class BeliefAgent(Configured, BaseAgent):
             hits = hypothetical_contacts(self.caster, rays, T, MIN_INCIDENCE_COS, offset)
             return rays, np.isfinite(hits[:, 0])
         pick = systematic(self.belief.weights, C, self.rng)
-        rays, o_obj, d_obj = self.sampler.sample_at(self.belief.poses[pick], self.rng)
+        poses = self.belief.poses[pick]
+        rays, o_obj, d_obj = self.sampler.sample_at(poses, self.rng)
+        if self.config.surface_share > 0.0:  # some aimed at surface samples (SurfaceAim)
+            aim = SurfaceAim(self.belief.surface.points, self.belief.surface.normals)
+            share = self.config.surface_share
+            rays, o_obj, d_obj = aim.apply(self.sampler, poses, rays, o_obj, d_obj, share, self.rng)
         offset = self.config.hit_offset
         return rays, self.caster.robust_hits_object_frame(o_obj, d_obj, offset, MIN_INCIDENCE_COS)
 

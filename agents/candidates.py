@@ -234,6 +234,74 @@ class BoxRaySampler:
         return np.where(enter < leave, enter, np.inf)
 
 
+SURFACE_CAP = np.radians(60.0)
+"""Largest tilt (rad) of a surface-aimed ray away from the sample's inward normal."""
+
+
+class SurfaceAim:
+    """Rays aimed at surface samples of their pose instead of a box face (an option of the
+    belief agents, ``BeliefAgentConfig.surface_share``): a small feature (a mug's handle) takes
+    few box-face rays, but as many surface-aimed rays as its share of the area.
+
+    For pose i (R, t) and a random sample (q, n) of the surface: the direction is −n tilted
+    uniformly over a cap of half-angle ``cap`` (and, with a table, its world z made <= 0, so
+    that no ray starts below the table top), and the origin is where the line through R q + t
+    enters the sampler's safety sphere about t. A ray whose origin is below the sampler's
+    ``floor`` (a table's) or outside the workspace keeps its box-face ray.
+
+    Args:
+        points, normals: (M, 3) object-frame surface samples (m) and outward unit normals.
+        cap: the tilt's half-angle (rad), in [0, pi/2).
+    """
+
+    def __init__(self, points: np.ndarray, normals: np.ndarray, cap: float = SURFACE_CAP):
+        if not (np.isfinite(cap) and 0.0 <= cap < np.pi / 2):
+            raise ValueError(f"cap={cap!r}: expected an angle in [0, pi/2) rad")
+        self.points, self.normals, self.cap = points, normals, float(cap)
+
+    def _tilt(self, d: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Unit vectors (n, 3) drawn uniformly over the caps about unit vectors d (n, 3)."""
+        n = len(d)
+        cos_t = rng.uniform(np.cos(self.cap), 1.0, size=n)  # uniform area on the cap
+        sin_t, phi = np.sqrt(1.0 - cos_t**2), rng.uniform(0.0, 2.0 * np.pi, size=n)
+        helper = np.where(np.abs(d[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        e1 = np.cross(d, helper)
+        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+        e2 = np.cross(d, e1)
+        return (
+            cos_t[:, None] * d
+            + (sin_t * np.cos(phi))[:, None] * e1
+            + (sin_t * np.sin(phi))[:, None] * e2
+        )
+
+    def apply(self, sampler, poses, rays, o_obj, d_obj, share: float, rng: np.random.Generator):
+        """Copies of ``sampler.sample_at``'s rays (n, 6) and object-frame lines (n, 3), (n, 3)
+        for ``poses`` (n, 4, 4), each replaced with probability ``share`` by a surface-aimed ray
+        (class docstring)."""
+        rays, o_obj, d_obj = rays.copy(), o_obj.copy(), d_obj.copy()
+        pick = np.flatnonzero(rng.random(len(poses)) < share)
+        if pick.size == 0:
+            return rays, o_obj, d_obj
+        R, t = poses[pick, :3, :3], poses[pick, :3, 3]
+        j = rng.integers(len(self.points), size=pick.size)
+        target = np.einsum("nij,nj->ni", R, self.points[j])  # R q, about t
+        d = np.einsum("nij,nj->ni", R, self._tilt(-self.normals[j], rng))  # world unit vectors
+        floor = getattr(sampler, "floor", -np.inf)
+        if np.isfinite(floor):
+            d[:, 2] = -np.abs(d[:, 2])  # never up from below the table top
+        # Entry of the line t + R q + s d into the sphere |x − t| = r: as in sample_object_frame.
+        qd = np.einsum("ij,ij->i", target, d)
+        back = qd + np.sqrt(qd**2 - np.einsum("ij,ij->i", target, target) + sampler.radius**2)
+        origin = t + target - back[:, None] * d
+        lim = sampler.workspace_half - _INSIDE_TOL
+        ok = (origin[:, 2] >= floor) & np.all(np.abs(origin) < lim, axis=1)
+        k = pick[ok]
+        rays[k, :3], rays[k, 3:] = origin[ok], d[ok]
+        o_obj[k] = np.einsum("nji,nj->ni", R[ok], origin[ok] - t[ok])  # Rᵀ(o − t)
+        d_obj[k] = np.einsum("nji,nj->ni", R[ok], d[ok])  # Rᵀ d
+        return rays, o_obj, d_obj
+
+
 REACHABLE_CHUNK = 16
 """Candidates asked about at a time by :func:`reachable_choice` (most rays are settled by the
 first few: the filter is an IK solve per ray)."""

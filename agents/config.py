@@ -236,6 +236,9 @@ class BeliefAgentConfig(_Settings):
         plan_sigma: factor on the sensor's noise in the planning outcome bins.
         hit_offset: sideways check of the candidate pool (m).
         aim: where the candidates aim: ``"belief"`` (its hypotheses) or ``"estimate"``.
+        surface_share: with ``aim="belief"``, the share of candidates aimed at a surface
+            sample of their hypothesis rather than a face of its box
+            (:class:`agents.candidates.SurfaceAim`; 0: none, the default).
         n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
         search: ``"info"`` (I(Z; K) from the first touch) or ``"hit"`` (until the first
             contact, the ray most likely to touch, among extra axis-parallel search rays).
@@ -260,6 +263,7 @@ class BeliefAgentConfig(_Settings):
     plan_sigma: float = 1.0
     hit_offset: float = 0.01
     aim: str = "belief"
+    surface_share: float = 0.0
     n_model_points: int = 20000
     search: str = "info"
     normal_outlier: float = 0.3
@@ -286,7 +290,8 @@ class BeliefAgentConfig(_Settings):
         check_reals(self, ("hit_offset",), strict=False)
         check_reals(self, ("confidence_radius",), strict=True)
         check_reals(self, ("normal_outlier", "converged_at"), strict=False)
-        for name in ("normal_outlier", "converged_at"):
+        check_reals(self, ("surface_share",), strict=False)
+        for name in ("normal_outlier", "converged_at", "surface_share"):
             value = getattr(self, name)
             if value > 1.0:
                 raise bad_value(name, value, "in [0, 1]")
