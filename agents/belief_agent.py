@@ -113,6 +113,10 @@ class BeliefAgent(Configured, BaseAgent):
             **cfg.belief_kwargs,
         )
         self.searcher = ModeSearch(cfg.mode_search) if cfg.mode_search else None
+        surface = self.belief.surface
+        self._surface_aim = (
+            SurfaceAim(surface.points, surface.normals) if cfg.surface_share > 0.0 else None
+        )
         self.reseeds = 0  # modes the search added this episode (diagnostic)
         model_points, _ = even_samples(self.mesh, cfg.n_model_points, 0)
         self._centroid = model_points.mean(axis=0)  # (3,) object frame, m
@@ -160,9 +164,8 @@ class BeliefAgent(Configured, BaseAgent):
         pick = systematic(self.belief.weights, C, self.rng)
         poses = self.belief.poses[pick]
         rays, o_obj, d_obj = self.sampler.sample_at(poses, self.rng)
-        if self.config.surface_share > 0.0:  # some aimed at surface samples (SurfaceAim)
-            aim = SurfaceAim(self.belief.surface.points, self.belief.surface.normals)
-            share = self.config.surface_share
+        if self._surface_aim is not None:  # some aimed at surface samples (surface_share)
+            share, aim = self.config.surface_share, self._surface_aim
             rays, o_obj, d_obj = aim.apply(self.sampler, poses, rays, o_obj, d_obj, share, self.rng)
         offset = self.config.hit_offset
         return rays, self.caster.robust_hits_object_frame(o_obj, d_obj, offset, MIN_INCIDENCE_COS)

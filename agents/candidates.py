@@ -47,6 +47,26 @@ def _check_pose(T: np.ndarray, name: str) -> np.ndarray:
     return T
 
 
+def tilt_in_cap(
+    direction: np.ndarray, helper: np.ndarray, cap: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Unit vectors (n, 3) drawn uniformly (by area) over the spherical caps of half-angle
+    ``cap`` (rad) about unit vectors ``direction`` (n, 3); ``helper`` (n, 3): vectors not
+    parallel to them, which fix the caps' tangent frames e1 = d × h / |d × h|, e2 = d × e1."""
+    n = len(direction)
+    cos_t = rng.uniform(np.cos(cap), 1.0, size=n)  # uniform area on the cap
+    sin_t = np.sqrt(1.0 - cos_t**2)
+    phi = rng.uniform(0.0, 2.0 * np.pi, size=n)
+    e1 = np.cross(direction, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(direction, e1)
+    return (
+        cos_t[:, None] * direction
+        + (sin_t * np.cos(phi))[:, None] * e1
+        + (sin_t * np.sin(phi))[:, None] * e2
+    )
+
+
 class BoxRaySampler:
     """Sample inward rays through the faces of a box that is fixed in the object frame.
 
@@ -123,20 +143,9 @@ class BoxRaySampler:
 
     def _tilt(self, direction: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Tilt unit vectors (n, 3) uniformly over the spherical cap of half-angle jitter."""
-        n = len(direction)
-        cos_t = rng.uniform(np.cos(self.jitter), 1.0, size=n)  # uniform area on the cap
-        sin_t = np.sqrt(1.0 - cos_t**2)
-        phi = rng.uniform(0.0, 2.0 * np.pi, size=n)
         # Any unit vector orthogonal to the axis-aligned direction: pick a non-parallel helper.
         helper = np.roll(np.abs(direction), 1, axis=1)  # (n, 3), orthogonal for axis-aligned dirs
-        e1 = np.cross(direction, helper)
-        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-        e2 = np.cross(direction, e1)
-        return (
-            cos_t[:, None] * direction
-            + (sin_t * np.cos(phi))[:, None] * e1
-            + (sin_t * np.sin(phi))[:, None] * e2
-        )
+        return tilt_in_cap(direction, helper, self.jitter, rng)
 
     def sample(self, T_world_object: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
         """Sample ``n`` valid candidate actions for the box placed at ``T_world_object``.
@@ -261,18 +270,8 @@ class SurfaceAim:
 
     def _tilt(self, d: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Unit vectors (n, 3) drawn uniformly over the caps about unit vectors d (n, 3)."""
-        n = len(d)
-        cos_t = rng.uniform(np.cos(self.cap), 1.0, size=n)  # uniform area on the cap
-        sin_t, phi = np.sqrt(1.0 - cos_t**2), rng.uniform(0.0, 2.0 * np.pi, size=n)
         helper = np.where(np.abs(d[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-        e1 = np.cross(d, helper)
-        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-        e2 = np.cross(d, e1)
-        return (
-            cos_t[:, None] * d
-            + (sin_t * np.cos(phi))[:, None] * e1
-            + (sin_t * np.sin(phi))[:, None] * e2
-        )
+        return tilt_in_cap(d, helper, self.cap, rng)
 
     def apply(self, sampler, poses, rays, o_obj, d_obj, share: float, rng: np.random.Generator):
         """Copies of ``sampler.sample_at``'s rays (n, 6) and object-frame lines (n, 3), (n, 3)

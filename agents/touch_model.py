@@ -132,11 +132,13 @@ class Surface:
         """Distance (P,) m to the surface and the outward normal (P, 3) of the sample of
         object-frame points (P, 3): with measured unit ``normals`` (P, 3) (object frame; a zero
         row: none) the sample nearest in position and normal, else the nearest (class doc)."""
-        if normals is None or self._oriented is None:
+        has = None if normals is None else np.any(normals != 0.0, axis=1)
+        if has is None or self._oriented is None or not has.any():
             _, index = self.tree.query(points)
+        elif has.all():  # every contact measured a normal (the usual case): one query
+            _, index = self._oriented.query(np.hstack([points, self.normal_scale * normals]))
         else:
             index = np.empty(len(points), dtype=np.intp)
-            has = np.any(normals != 0.0, axis=1)
             six = np.hstack([points[has], self.normal_scale * normals[has]])  # [p, λ m]
             index[has] = self._oriented.query(six)[1]
             index[~has] = self.tree.query(points[~has])[1]
