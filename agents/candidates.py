@@ -248,9 +248,10 @@ SURFACE_CAP = np.radians(60.0)
 
 
 class SurfaceAim:
-    """Rays aimed at surface samples of their pose instead of a box face (an option of the
-    belief agents, ``BeliefAgentConfig.surface_share``): a small feature (a mug's handle) takes
-    few box-face rays, but as many surface-aimed rays as its share of the area.
+    """Rays aimed at surface samples of their pose instead of a box face (half of the belief
+    agents' candidates, ``BeliefAgentConfig.surface_share``): a small or thin feature (a mug's
+    handle, a scissors' blade) takes few box-face rays, but as many surface-aimed rays as its
+    share of the area.
 
     For pose i (R, t) and a random sample (q, n) of the surface: the direction is −n tilted
     uniformly over a cap of half-angle ``cap`` (and, with a table, its world z made <= 0, so

@@ -238,7 +238,7 @@ class BeliefAgentConfig(_Settings):
         aim: where the candidates aim: ``"belief"`` (its hypotheses) or ``"estimate"``.
         surface_share: with ``aim="belief"``, the share of candidates aimed at a surface
             sample of their hypothesis rather than a face of its box
-            (:class:`agents.candidates.SurfaceAim`; 0: none, the default).
+            (:class:`agents.candidates.SurfaceAim`; 0: none, every candidate on a box face).
         n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
         search: ``"info"`` (I(Z; K) from the first touch) or ``"hit"`` (until the first
             contact, the ray most likely to touch, among extra axis-parallel search rays).
@@ -263,7 +263,7 @@ class BeliefAgentConfig(_Settings):
     plan_sigma: float = 1.0
     hit_offset: float = 0.01
     aim: str = "belief"
-    surface_share: float = 0.0
+    surface_share: float = 0.5
     n_model_points: int = 20000
     search: str = "info"
     normal_outlier: float = 0.3

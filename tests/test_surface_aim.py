@@ -76,6 +76,6 @@ def test_bad_cap_is_refused():
 def test_the_agents_surface_share_is_a_probability(bad):
     from agents.config import BeliefAgentConfig
 
-    assert BeliefAgentConfig().surface_share == 0.0  # off by default: mi's rows as they were
+    assert BeliefAgentConfig().surface_share == 0.5  # half of mi's candidates, by default
     with pytest.raises(ValueError, match="surface_share"):
         BeliefAgentConfig(surface_share=bad)
