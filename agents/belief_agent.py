@@ -164,11 +164,18 @@ class BeliefAgent(Configured, BaseAgent):
         pick = systematic(self.belief.weights, C, self.rng)
         poses = self.belief.poses[pick]
         rays, o_obj, d_obj = self.sampler.sample_at(poses, self.rng)
-        if self._surface_aim is not None:  # some aimed at surface samples (surface_share)
+        if self._aiming_at_surface():  # some aimed at surface samples (surface_share)
             share, aim = self.config.surface_share, self._surface_aim
             rays, o_obj, d_obj = aim.apply(self.sampler, poses, rays, o_obj, d_obj, share, self.rng)
         offset = self.config.hit_offset
         return rays, self.caster.robust_hits_object_frame(o_obj, d_obj, offset, MIN_INCIDENCE_COS)
+
+    def _aiming_at_surface(self) -> bool:
+        """Whether a share of the candidates aims at surface samples now (``surface_share``,
+        ``surface_from``)."""
+        if self._surface_aim is None:
+            return False
+        return self.config.surface_from == "start" or bool(self.belief.contact.any())
 
     def _searching(self) -> bool:
         """Whether the object is still to be found: ``search="hit"`` and no contact yet."""

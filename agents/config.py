@@ -238,7 +238,9 @@ class BeliefAgentConfig(_Settings):
         aim: where the candidates aim: ``"belief"`` (its hypotheses) or ``"estimate"``.
         surface_share: with ``aim="belief"``, the share of candidates aimed at a surface
             sample of their hypothesis rather than a face of its box
-            (:class:`agents.candidates.SurfaceAim`; 0: none, every candidate on a box face).
+            (:class:`agents.candidates.SurfaceAim`; 0: none, every candidate on a box face);
+            surface_from: from when: ``"contact"`` (once the belief holds a contact, the
+            default: before it, box faces find the object sooner) or ``"start"``.
         n_model_points: surface samples for TIQF's correspondences (fixed seed 0).
         search: ``"info"`` (I(Z; K) from the first touch) or ``"hit"`` (until the first
             contact, the ray most likely to touch, among extra axis-parallel search rays).
@@ -264,6 +266,7 @@ class BeliefAgentConfig(_Settings):
     hit_offset: float = 0.01
     aim: str = "belief"
     surface_share: float = 0.5
+    surface_from: str = "contact"
     n_model_points: int = 20000
     search: str = "info"
     normal_outlier: float = 0.3
@@ -295,6 +298,8 @@ class BeliefAgentConfig(_Settings):
             value = getattr(self, name)
             if value > 1.0:
                 raise bad_value(name, value, "in [0, 1]")
+        if self.surface_from not in ("start", "contact"):
+            raise bad_value("surface_from", self.surface_from, "'start' or 'contact'")
         if self.estimator not in ("mean", "best"):
             raise bad_value("estimator", self.estimator, "'mean' or 'best'")
         if self.estimate_by not in ("mass", "likelihood"):

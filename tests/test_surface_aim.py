@@ -77,5 +77,37 @@ def test_the_agents_surface_share_is_a_probability(bad):
     from agents.config import BeliefAgentConfig
 
     assert BeliefAgentConfig().surface_share == 0.5  # half of mi's candidates, by default
+    assert BeliefAgentConfig().surface_from == "contact"  # once the object is found
     with pytest.raises(ValueError, match="surface_share"):
         BeliefAgentConfig(surface_share=bad)
+
+
+def _candidates_before_and_after_a_contact(**fields):
+    """An agent's candidate rays at its first decision, and at the one after a contact."""
+    from agents import make_agent
+
+    rng = np.random.default_rng(0)
+    agent = make_agent("mi", MESH, rng, n_candidates=40, n_hypotheses=60, **fields)
+    agent.reset({"prior_pose": np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])})
+    first = agent.act()
+    before = agent.last_decision.candidates.copy()
+    point = first[:3] + first[3:] * (np.linalg.norm(first[:3]) - 0.01)  # near the object
+    agent.observe({"contact": 1, "point": point, "normal": -first[3:]})
+    agent.act()
+    return before, agent.last_decision.candidates.copy()
+
+
+def test_by_default_no_candidate_aims_at_the_surface_until_the_first_contact():
+    off_before, off_after = _candidates_before_and_after_a_contact(surface_share=0.0)
+    gated = _candidates_before_and_after_a_contact()  # surface_from="contact"
+    always = _candidates_before_and_after_a_contact(surface_from="start")
+    np.testing.assert_array_equal(gated[0], off_before)  # before a contact: box faces only
+    assert not np.array_equal(always[0], off_before)
+    assert not np.array_equal(gated[1], off_after)  # after it: some rays aimed at the surface
+
+
+def test_surface_from_is_checked():
+    from agents.config import BeliefAgentConfig
+
+    with pytest.raises(ValueError, match="surface_from"):
+        BeliefAgentConfig(surface_from="later")

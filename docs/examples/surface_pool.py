@@ -33,7 +33,12 @@ def pool_shares(name: str, task: str, episodes: int, seed: int = 0) -> dict:
         for key, share in (("box", 0.0), ("surface", 1.0)):
             rng = np.random.default_rng(seed + episode)
             agent = make_agent(
-                "mi", env.unwrapped.object_mesh, rng, task=info["task"], surface_share=share
+                "mi",
+                env.unwrapped.object_mesh,
+                rng,
+                task=info["task"],
+                surface_share=share,
+                surface_from="start",  # at the first decision too (the default waits for a contact)
             )
             agent.reset(obs, info)
             agent.act()  # scores only the pool's rays: the others are -inf
