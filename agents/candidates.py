@@ -67,6 +67,14 @@ def tilt_in_cap(
     )
 
 
+def back_to_sphere(point: np.ndarray, direction: np.ndarray, radius: float) -> np.ndarray:
+    """(n,) distance back along unit ``direction`` (n, 3) from ``point`` (n, 3) (m, inside the
+    sphere |x| = ``radius`` about the origin) to where the line enters the sphere: the root
+    −s >= 0 of s² + 2 (p·d) s + |p|² − r² = 0."""
+    pd = np.einsum("ij,ij->i", point, direction)
+    return pd + np.sqrt(pd**2 - np.einsum("ij,ij->i", point, point) + radius**2)
+
+
 class BoxRaySampler:
     """Sample inward rays through the faces of a box that is fixed in the object frame.
 
@@ -136,9 +144,7 @@ class BoxRaySampler:
         direction[rows, axis] = -side  # inward face normal
         if self.jitter > 0.0:
             direction = self._tilt(direction, rng)
-        # Entry of the line p + s d into the sphere |x| = radius: s² + 2 (p·d) s + |p|² − r² = 0.
-        pd = np.einsum("ij,ij->i", point, direction)
-        back = pd + np.sqrt(pd**2 - np.einsum("ij,ij->i", point, point) + self.radius**2)  # −s >= 0
+        back = back_to_sphere(point, direction, self.radius)  # to the safety sphere
         return point - back[:, None] * direction, direction, back
 
     def _tilt(self, direction: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -275,10 +281,9 @@ class SurfaceAim:
         return tilt_in_cap(d, helper, self.cap, rng)
 
     def apply(self, sampler, poses, rays, o_obj, d_obj, share: float, rng: np.random.Generator):
-        """Copies of ``sampler.sample_at``'s rays (n, 6) and object-frame lines (n, 3), (n, 3)
-        for ``poses`` (n, 4, 4), each replaced with probability ``share`` by a surface-aimed ray
-        (class docstring)."""
-        rays, o_obj, d_obj = rays.copy(), o_obj.copy(), d_obj.copy()
+        """``sampler.sample_at``'s rays (n, 6) and object-frame lines (n, 3), (n, 3) for
+        ``poses`` (n, 4, 4), each replaced, in place, with probability ``share`` by a
+        surface-aimed ray (class docstring); returns them."""
         pick = np.flatnonzero(rng.random(len(poses)) < share)
         if pick.size == 0:
             return rays, o_obj, d_obj
@@ -289,9 +294,7 @@ class SurfaceAim:
         floor = getattr(sampler, "floor", -np.inf)
         if np.isfinite(floor):
             d[:, 2] = -np.abs(d[:, 2])  # never up from below the table top
-        # Entry of the line t + R q + s d into the sphere |x − t| = r: as in sample_object_frame.
-        qd = np.einsum("ij,ij->i", target, d)
-        back = qd + np.sqrt(qd**2 - np.einsum("ij,ij->i", target, target) + sampler.radius**2)
+        back = back_to_sphere(target, d, sampler.radius)  # to the safety sphere about t
         origin = t + target - back[:, None] * d
         lim = sampler.workspace_half - _INSIDE_TOL
         ok = (origin[:, 2] >= floor) & np.all(np.abs(origin) < lim, axis=1)

@@ -29,7 +29,7 @@ def _poses(n, rng, z=0.0):
 def _replaced(sampler, share, rng, z=0.0):
     poses = _poses(300, rng, z)
     rays, o, d = sampler.sample_at(poses, rng)
-    out = _aim().apply(sampler, poses, rays, o, d, share, rng)
+    out = _aim().apply(sampler, poses, rays.copy(), o.copy(), d.copy(), share, rng)  # in place
     return poses, (rays, o, d), out
 
 
@@ -50,7 +50,7 @@ def test_aimed_rays_pass_through_a_surface_sample_from_outside_its_normal_cap():
         assert np.linalg.norm(rays[i, :3] - poses[i, :3, 3]) == pytest.approx(sampler.radius)
 
 
-def test_share_zero_changes_nothing_and_draws_nothing():
+def test_share_zero_changes_nothing():
     rng = np.random.default_rng(0)
     sampler = BoxRaySampler(MESH.bounds)
     _, before, after = _replaced(sampler, 0.0, rng)
