@@ -108,6 +108,40 @@ def test_ctrl_c_keeps_rows_writes_summary_and_resume_finishes(tmp_path, referenc
     assert again.ran == 0 and rows_of(tmp_path) == reference
 
 
+@pytest.mark.parametrize("when", ["after the write", "inside the write"])
+def test_an_interrupt_next_to_a_write_leaves_config_and_rows_agreeing(tmp_path, monkeypatch, when):
+    """SIGTERM to a process group can land between an episode's rows reaching the file and the
+    loop counting it (seen in CI), or inside the write: config.json's episodes count what is on
+    disk, and a write cut by the signal leaves no torn row."""
+    from agents.harness import results_dir
+
+    write, write_all, episodes, torn = results_dir.CsvStream.write, results_dir._write_all, [], []
+
+    def episode_write(stream, rows):
+        episodes.append(1)
+        write(stream, rows)
+        if len(episodes) == 2:
+            raise KeyboardInterrupt  # after the rows, before the loop counts the episode
+
+    def torn_write(fd, data):
+        if len(episodes) == 2 and not torn:
+            torn.append(1)
+            write_all(fd, data[: len(data) // 2])  # half the episode's rows, then the signal
+            raise KeyboardInterrupt
+        write_all(fd, data)
+
+    monkeypatch.setattr(results_dir.CsvStream, "write", episode_write)
+    if when == "inside the write":
+        monkeypatch.setattr(results_dir, "_write_all", torn_write)
+    with pytest.raises(KeyboardInterrupt):
+        run_batch(CONFIG, tmp_path, report=False)
+    kept = 2 if when == "after the write" else 1
+    assert len(rows_of(tmp_path)) == kept * TINY.touches
+    assert (tmp_path / "results.csv").read_text().endswith("\n")
+    cfg = json.loads((tmp_path / "config.json").read_text())
+    assert cfg["episodes"] == kept and cfg["interrupted"] is True
+
+
 def test_resume_reruns_an_episode_cut_short_on_another_backend(tmp_path, reference):
     run_batch(CONFIG, tmp_path, report=False)
     with open(tmp_path / "results.csv") as f:

@@ -272,7 +272,7 @@ def _plan_locked(config: BatchConfig, out: Path, existing: str, lock: FolderLock
 def _finish(plan: BatchPlan, stream: rd.CsvStream, ran: int, wall: float, report: bool) -> int:
     """Sort the CSV, complete config.json, write the report; returns the episodes now done."""
     n_rows = stream.sort(plan.config.criteria)
-    episodes = plan.total - len(plan.jobs) + ran
+    episodes = _episodes_on_disk(plan) if ran < len(plan.jobs) else plan.total
     cfg = plan.cfg | {"episodes": episodes, "wall_s": round(wall, 2)}
     interrupted = episodes < plan.total
     cfg.update(finished=not interrupted, **({"interrupted": True} if interrupted else {}))
@@ -285,6 +285,20 @@ def _finish(plan: BatchPlan, stream: rd.CsvStream, ran: int, wall: float, report
         metric, task = cfg["success_metric"], cfg["task"]
         write_report(plan.out, plan.diameter, s.n_random_touches, s.preset, note, metric, task)
     return episodes
+
+
+def _episodes_on_disk(plan: BatchPlan) -> int:
+    """Episodes of the batch whose outputs are whole on disk (what a resume would skip): a
+    numbers episode with every touch in ``results.csv``, a video episode with its mp4. Counted
+    from the files, not from the loop, so that an interrupt landing between an episode's write
+    and its count cannot make ``config.json`` disagree with ``results.csv``."""
+    csv_path = plan.out / "results.csv"
+    complete = rd.complete_episodes(csv_path, plan.config.settings.touches)
+    done = {(r["criterion"], int(r["run"])) for r in complete}
+    jobs = make_jobs(plan.config, plan.out)
+    return sum(
+        Path(j.video).is_file() if j.video else (j.spec.criterion, j.spec.run) in done for j in jobs
+    )
 
 
 def _prefetch_report_modules() -> None:

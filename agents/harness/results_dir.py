@@ -273,7 +273,8 @@ def write_rows_atomic(path: Path, rows: Iterable[dict]) -> None:
 
 class CsvStream:
     """``results.csv`` written episode by episode: each episode's rows in whole lines, synced at
-    once; a failed write (:class:`OutputError`) is cut back to the rows before it.
+    once; a failed write (:class:`OutputError`), or one that Ctrl-C or SIGTERM interrupts, is cut
+    back to the rows before it.
 
     Args:
         path: the CSV.
@@ -292,12 +293,19 @@ class CsvStream:
             _write_all(self._fd, data)
             os.fsync(self._fd)
         except OSError as err:
-            try:
-                os.ftruncate(self._fd, self._size)  # whole rows only; freeing needs no space
-            except OSError:
-                pass
+            self._cut_back()
             raise OutputError(self.path, err) from None
+        except BaseException:  # Ctrl-C or SIGTERM inside the write: no torn episode is left
+            self._cut_back()
+            raise
         self._size += len(data)
+
+    def _cut_back(self) -> None:
+        """Truncate the file to the whole rows written before (freeing needs no space)."""
+        try:
+            os.ftruncate(self._fd, self._size)
+        except OSError:
+            pass
 
     def close(self) -> None:
         if self._fd is not None:
