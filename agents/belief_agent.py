@@ -50,6 +50,7 @@ from agents.resampling import systematic
 from agents.samples import even_samples
 from agents.table_prior import TablePrior, ray_sampler
 from agents.task import Task
+from agents.update_information import update_information
 from tiqf import TIQF
 
 CHOICES = ("mi", "random")
@@ -141,6 +142,8 @@ class BeliefAgent(Configured, BaseAgent):
         scores = np.full(len(rays), -np.inf)
         if self.choice == "mi":
             scores[pool] = self.information(rays[pool])
+            if self.config.plan_check and self.belief.contact.any():
+                scores = self._checked(rays, scores)
             index = int(np.argmax(scores))  # first maximum: deterministic ties
         else:
             index = int(pool[self.rng.integers(len(pool))])
@@ -220,6 +223,20 @@ class BeliefAgent(Configured, BaseAgent):
             return w @ hit  # P(contact) (C,): until the object is found, find it
         cos_ray = np.where(hit, cos_inc, 0.0).sum(axis=0) / np.maximum(hit.sum(axis=0), 1)
         return touch_information(travel * cos_ray, w, self.config.plan_sigma * self.sensor.std)
+
+    def _checked(self, rays: np.ndarray, scores: np.ndarray) -> np.ndarray:
+        """(C,) scores: the best ``plan_check`` of ``scores`` (C,) by I(Z; K) re-scored by the
+        update's likelihood (:func:`agents.update_information.update_information`, over
+        ``plan_check_hypotheses`` hypotheses drawn by weight), −inf for the others."""
+        b, J = self.belief, self.config.plan_check_hypotheses
+        finite = np.flatnonzero(np.isfinite(scores))
+        top = finite[np.argsort(-scores[finite], kind="stable")[: self.config.plan_check]]
+        pick = systematic(b.weights, J, self.rng)
+        out = np.full(len(scores), -np.inf)
+        out[top] = update_information(
+            self.caster, b.surface, self.sensor, rays[top], b.poses[pick], np.full(J, 1.0 / J)
+        )
+        return out
 
     def _update(self, ray: np.ndarray, touch: Touch) -> bool:
         """Update the belief with the touch just made; refine the estimate with TIQF."""

@@ -252,6 +252,11 @@ class BeliefAgentConfig(_Settings):
             symmetric objects.
         mode_search: point-pair proposals of the global mode search after each touch once
             three contacts are known (:class:`agents.mode_search.ModeSearch`; 0: none).
+        plan_check: once the belief holds a contact, ``mi``'s best ``plan_check`` candidates by
+            I(Z; K) are re-scored by the expected information under the update's own
+            likelihood (:mod:`agents.update_information`) and the best of them is chosen (0:
+            off); plan_check_hypotheses: J, the planning hypotheses of that score (drawn by
+            weight).
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
     """
 
@@ -274,6 +279,8 @@ class BeliefAgentConfig(_Settings):
     converged_at: float = 0.9
     confidence_metric: str = "add"
     mode_search: int = 400
+    plan_check: int = 0
+    plan_check_hypotheses: int = 32
     belief_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -286,6 +293,8 @@ class BeliefAgentConfig(_Settings):
                 "min_tiqf_points": 3,
                 "n_model_points": 3,
                 "mode_search": 0,
+                "plan_check": 0,
+                "plan_check_hypotheses": 2,
             },
         )
         self._check_task()

@@ -20,7 +20,7 @@ from agents.checks import check_reals
 from agents.geometry import RayCaster
 from agents.task import DEFAULT_NOISE_STD, DEFAULT_TIP_RADIUS
 
-_MIN_COS = 0.2  # cos(incidence) floor of the tip model: r / cos θ stays <= 5 r at grazing rays
+MIN_TIP_COS = 0.2  # cos(incidence) floor of the tip model: r / cos θ stays <= 5 r at grazing rays
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,7 +82,7 @@ def tip_travel(
     (:meth:`agents.geometry.RayCaster.cast_poses_travel`).
     """
     distance, cos_inc = caster.cast_poses_travel(rays, poses)  # (K, C)
-    cos_inc = np.maximum(cos_inc, _MIN_COS)  # NaN stays NaN
+    cos_inc = np.maximum(cos_inc, MIN_TIP_COS)  # NaN stays NaN
     return distance - tip_radius / cos_inc, cos_inc  # s − r / cos θ
 
 

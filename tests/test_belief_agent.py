@@ -120,3 +120,28 @@ def test_until_the_first_contact_mi_searches_with_axis_rays_inside_the_workspace
     assert not agent._searching()
     agent.act()
     assert len(agent.last_decision.candidates) == 40
+
+
+def test_plan_check_chooses_among_the_best_candidates_by_the_updates_likelihood():
+    """With ``plan_check=5``, after a contact only five candidates keep a score (I_L >= 0, the
+    update's expected information) and the choice is one of them; before it, I(Z; K) alone."""
+    from agents.geometry import RayCaster
+
+    agent = make_agent("mi", MESH, np.random.default_rng(0), n_candidates=80, plan_check=5)
+    agent.reset(PRIOR, rng=np.random.default_rng(1))
+    truth = agent.estimate  # the prior's pose: touches of the truth, noise-free
+    caster = RayCaster(MESH)
+    for _ in range(6):
+        had_contact = bool(agent.belief.contact.any())
+        ray = agent.act()
+        scores = agent.last_decision.scores
+        assert (np.isfinite(scores).sum() == 5) == had_contact
+        points, _ = caster.cast_poses(ray[None], truth[None])
+        hit = bool(np.isfinite(points[0, 0, 0]))
+        point = truth[:3, :3] @ points[0, 0] + truth[:3, 3] if hit else np.zeros(3)
+        agent.observe({"contact": int(hit), "point": point, "normal": -ray[3:] * hit})
+    assert had_contact
+    assert np.all(scores[np.isfinite(scores)] >= -1e-9)
+    assert np.isfinite(scores[agent.last_decision.chosen])
+    with pytest.raises(ValueError, match="plan_check"):
+        make_agent("mi", MESH, np.random.default_rng(0), plan_check=-1)

@@ -1,0 +1,91 @@
+"""Expected information of a touch under the update's own likelihood (planner–update consistency).
+
+:func:`agents.information.touch_information` scores I(Z; K) on a histogram of the travel along the
+ray: two hypotheses whose contacts lie a few σ apart count as told apart. The belief's update
+(:func:`agents.touch_model.touch_log_likelihood`) does not always tell them apart: it scores a
+contact by the distance of the measured point from each hypothesis's surface, and by ε only where
+that hypothesis's surface is met more than 3 s + r earlier. A contact near *another* part of a
+wrong hypothesis's surface (a mug's rim and body, a handle behind the wall) barely down-weights
+it. This module scores a candidate ray a by the expected information computed with that
+likelihood L, over J planning hypotheses T_j with weights w_j:
+
+    I_L(a) = Σ_j w_j [log L(z_j | T_j) − log Σ_k w_k L(z_j | T_k)]        (EIG, nats)
+
+with z_j the touch T_j predicts on a, noise-free: a miss, or a contact where the probe's tip
+meets T_j's surface (the tip centre c_j = o + τ_j d stops r / cos θ before the ray's hit q_j, the
+contact point is c_j − r n_j, n_j the outward normal of the surface sample nearest q_j) with
+measured normal n_j. Every z_j is scored by every T_k in one
+:func:`~agents.touch_model.touch_log_likelihood` call: J poses × J·C touches.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import logsumexp
+
+from agents.geometry import RayCaster
+from agents.touch_model import MIN_TIP_COS, SensorModel, Surface, touch_log_likelihood
+
+
+def predicted_touches(
+    caster: RayCaster, surface: Surface, rays: np.ndarray, poses: np.ndarray, tip_radius: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The noise-free touch of each of J poses on each of C rays (module docstring).
+
+    Args:
+        rays: (C, 6) ``[origin world m, unit direction]``. poses: (J, 4, 4). tip_radius: r (m).
+
+    Returns:
+        contact (J, C) bool, points (J, C, 3) world m (0 for a miss), normals (J, C, 3) world
+        unit outward normals (0 for a miss).
+    """
+    q_obj, cos_inc = caster.cast_poses(rays, poses)  # (J, C, 3) object frame, (J, C)
+    contact = np.isfinite(q_obj[..., 0])
+    J, C = contact.shape
+    points, normals = np.zeros((J, C, 3)), np.zeros((J, C, 3))
+    if not contact.any():
+        return contact, points, normals
+    j, c = np.nonzero(contact)
+    _, n_obj = surface.nearest(q_obj[j, c])  # (H, 3) the nearest sample's outward normal
+    R, t = poses[j, :3, :3], poses[j, :3, 3]  # (H, 3, 3), (H, 3)
+    q = np.einsum("hab,hb->ha", R, q_obj[j, c]) + t  # q_j = R q_obj + t, world
+    n = np.einsum("hab,hb->ha", R, n_obj)  # n_j = R n_obj
+    o, d = rays[c, :3], rays[c, 3:]
+    s = np.einsum("ha,ha->h", q - o, d)  # distance to the ray's hit
+    tau = s - tip_radius / np.maximum(cos_inc[j, c], MIN_TIP_COS)  # τ_j = s − r / cos θ
+    points[j, c] = o + tau[:, None] * d - tip_radius * n  # c_j − r n_j
+    normals[j, c] = n
+    return contact, points, normals
+
+
+def update_information(
+    caster: RayCaster,
+    surface: Surface,
+    sensor: SensorModel,
+    rays: np.ndarray,
+    poses: np.ndarray,
+    weights: np.ndarray,
+) -> np.ndarray:
+    """I_L (C,) nats of C candidate rays (C, 6) over J planning poses (J, 4, 4) with weights
+    (J,) (normalized here): the module docstring's sum, ≥ 0 up to rounding."""
+    w = np.asarray(weights, float)
+    if w.shape != (len(poses),) or not np.all(w >= 0.0) or w.sum() <= 0.0:
+        raise ValueError(f"weights: expected {len(poses)} non-negative values, got {w.shape}")
+    log_w = np.log(w / w.sum())  # −inf for a zero weight
+    J, C = len(poses), len(rays)
+    contact, points, normals = predicted_touches(caster, surface, rays, poses, sensor.tip_radius)
+    touches = np.broadcast_to(rays[None], (J, C, 6)).reshape(-1, 6)  # touch (j, c) on ray c
+    ll = touch_log_likelihood(
+        caster,
+        surface,
+        touches,
+        contact.reshape(-1),
+        points.reshape(-1, 3),
+        normals.reshape(-1, 3),
+        poses,
+        sensor,
+    ).reshape(J, J, C)  # [k, j, c] log L(z_jc | T_k)
+    mix = logsumexp(log_w[:, None, None] + ll, axis=0)  # (J, C) log Σ_k w_k L(z_jc | T_k)
+    own = ll[np.arange(J), np.arange(J)]  # (J, C) log L(z_jc | T_j)
+    gain = np.where(np.isfinite(log_w)[:, None], own - mix, 0.0)  # (J, C)
+    return np.exp(log_w) @ gain  # Σ_j w_j [...]
