@@ -233,8 +233,10 @@ class BeliefAgent(Configured, BaseAgent):
         top = finite[np.argsort(-scores[finite], kind="stable")[: self.config.plan_check]]
         pick = systematic(b.weights, J, self.rng)
         out = np.full(len(scores), -np.inf)
+        poses, w = b.poses[pick], np.full(J, 1.0 / J)
+        normals = self.config.plan_check_normals
         out[top] = update_information(
-            self.caster, b.surface, self.sensor, rays[top], b.poses[pick], np.full(J, 1.0 / J)
+            self.caster, b.surface, self.sensor, rays[top], poses, w, normals=normals
         )
         return out
 

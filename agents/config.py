@@ -252,11 +252,10 @@ class BeliefAgentConfig(_Settings):
             symmetric objects.
         mode_search: point-pair proposals of the global mode search after each touch once
             three contacts are known (:class:`agents.mode_search.ModeSearch`; 0: none).
-        plan_check: once the belief holds a contact, ``mi``'s best ``plan_check`` candidates by
-            I(Z; K) are re-scored by the expected information under the update's own
-            likelihood (:mod:`agents.update_information`) and the best of them is chosen (0:
-            off); plan_check_hypotheses: J, the planning hypotheses of that score (drawn by
-            weight).
+        plan_check: after a contact, ``mi`` re-scores its best ``plan_check`` candidates by
+            I(Z; K) with the update's own likelihood (:mod:`agents.update_information`; 0:
+            off); plan_check_hypotheses: J, its hypotheses (drawn by weight);
+            plan_check_normals: its predicted contacts carry a measured normal.
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
     """
 
@@ -281,6 +280,7 @@ class BeliefAgentConfig(_Settings):
     mode_search: int = 400
     plan_check: int = 0
     plan_check_hypotheses: int = 32
+    plan_check_normals: bool = False
     belief_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -307,6 +307,8 @@ class BeliefAgentConfig(_Settings):
             value = getattr(self, name)
             if value > 1.0:
                 raise bad_value(name, value, "in [0, 1]")
+        if not isinstance(self.plan_check_normals, bool):
+            raise bad_value("plan_check_normals", self.plan_check_normals, "True or False")
         if self.surface_from not in ("start", "contact"):
             raise bad_value("surface_from", self.surface_from, "'start' or 'contact'")
         if self.estimator not in ("mean", "best"):

@@ -13,9 +13,11 @@ likelihood L, over J planning hypotheses T_j with weights w_j:
 
 with z_j the touch T_j predicts on a, noise-free: a miss, or a contact where the probe's tip
 meets T_j's surface (the tip centre c_j = o + τ_j d stops r / cos θ before the ray's hit q_j, the
-contact point is c_j − r n_j, n_j the outward normal of the surface sample nearest q_j) with
-measured normal n_j. Every z_j is scored by every T_k in one
-:func:`~agents.touch_model.touch_log_likelihood` call: J poses × J·C touches.
+contact point is c_j − r n_j, n_j the outward normal of the surface sample nearest q_j), with
+measured normal n_j when ``normals`` is set, else none (the normal factor left out: a noise-free
+normal overstates what a measured one tells, which is noisy at edges and on thin parts). Every
+z_j is scored by every T_k in one :func:`~agents.touch_model.touch_log_likelihood` call: J poses
+× J·C touches.
 """
 
 from __future__ import annotations
@@ -65,15 +67,19 @@ def update_information(
     rays: np.ndarray,
     poses: np.ndarray,
     weights: np.ndarray,
+    normals: bool = False,
 ) -> np.ndarray:
     """I_L (C,) nats of C candidate rays (C, 6) over J planning poses (J, 4, 4) with weights
-    (J,) (normalized here): the module docstring's sum, ≥ 0 up to rounding."""
+    (J,) (normalized here): the module docstring's sum, ≥ 0 up to rounding; ``normals``: the
+    predicted contacts carry their surface normal (module docstring)."""
     w = np.asarray(weights, float)
     if w.shape != (len(poses),) or not np.all(w >= 0.0) or w.sum() <= 0.0:
         raise ValueError(f"weights: expected {len(poses)} non-negative values, got {w.shape}")
     log_w = np.log(w / w.sum())  # −inf for a zero weight
     J, C = len(poses), len(rays)
-    contact, points, normals = predicted_touches(caster, surface, rays, poses, sensor.tip_radius)
+    contact, points, n_pred = predicted_touches(caster, surface, rays, poses, sensor.tip_radius)
+    if not normals:
+        n_pred = np.zeros_like(n_pred)  # a zero normal: no normal factor
     touches = np.broadcast_to(rays[None], (J, C, 6)).reshape(-1, 6)  # touch (j, c) on ray c
     ll = touch_log_likelihood(
         caster,
@@ -81,7 +87,7 @@ def update_information(
         touches,
         contact.reshape(-1),
         points.reshape(-1, 3),
-        normals.reshape(-1, 3),
+        n_pred.reshape(-1, 3),
         poses,
         sensor,
     ).reshape(J, J, C)  # [k, j, c] log L(z_jc | T_k)

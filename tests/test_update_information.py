@@ -52,12 +52,14 @@ def test_a_ray_that_one_hypothesis_hits_and_the_other_misses():
     assert info[0] == pytest.approx(0.5 * np.log(2.0) - 0.5 * np.log((1 + eps) / 2), abs=0.01)
 
 
-def test_matches_the_sum_written_out_one_touch_and_one_pose_at_a_time(model):
+@pytest.mark.parametrize("with_normals", [True, False])
+def test_matches_the_sum_written_out_one_touch_and_one_pose_at_a_time(model, with_normals):
     caster, surface = model
     rng = np.random.default_rng(1)
     rays, poses, w = _rays(7, rng), _poses(5, rng, 0.5), rng.uniform(0.2, 1.0, 5)
     contact, points, normals = predicted_touches(caster, surface, rays, poses, SENSOR.tip_radius)
     assert contact.any() and not contact.all()
+    normals = normals if with_normals else np.zeros_like(normals)  # zero: no normal factor
     w = w / w.sum()
     expected = np.zeros(len(rays))
     for c in range(len(rays)):
@@ -66,7 +68,7 @@ def test_matches_the_sum_written_out_one_touch_and_one_pose_at_a_time(model):
             z = (rays[one], contact[j, one], points[j, one], normals[j, one])
             ll = touch_log_likelihood(caster, surface, *z, poses, SENSOR)[:, 0]  # (K,)
             expected[c] += w[j] * (ll[j] - logsumexp(np.log(w) + ll))
-    got = update_information(caster, surface, SENSOR, rays, poses, w)
+    got = update_information(caster, surface, SENSOR, rays, poses, w, normals=with_normals)
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
     assert np.all(got >= -1e-12)
 
