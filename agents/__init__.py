@@ -17,8 +17,8 @@ from agents import registry
 from agents.agent import InfoGainAgent, RandomAgent, TouchAgent
 from agents.base import AgentDiagnostics, BaseAgent, Decision, TactileAgent
 from agents.belief_agent import BeliefAgent
-from agents.config import get_preset
 from agents.icp import IcpEstimator
+from agents.presets import get_preset
 from agents.prior_agent import PriorAgent
 from agents.task import Task
 
@@ -89,7 +89,7 @@ def make_agent(
             depends on the experiment (noise, tip radius, the prior's support) comes from it,
             and ``agent.reset(obs, info)`` checks that the episode is of this task. None: the
             default task (``standard``).
-        preset: the paper agents' preset (a key of :data:`agents.config.PRESETS`).
+        preset: the paper agents' preset (a key of :data:`agents.presets.PRESETS`).
         **fields: the agent's own arguments and settings, over the task's (e.g.
             ``n_candidates=200``; :class:`agents.config.TouchAgentConfig` fields for the paper
             agents, :class:`agents.config.BeliefAgentConfig` fields for the belief agents).

@@ -1,15 +1,6 @@
-"""Named presets of the agents' settings, with thresholds derived from the env's settings.
-
-Two presets for the paper's agents (the five criteria, ``eig`` and ``random``,
-:class:`agents.agent.TouchAgent`):
-
-* ``"paper"``: the paper's protocol with nothing added (§III): 3 random touches, then the
-  one-step lookahead at the estimate; every hit counts (no grazing or edge check), no random touch
-  after a miss, TIQF with its own defaults and no consistency penalties. Use it to reproduce the
-  paper honestly.
-* ``"default"``: the project's agents, the paper plus the safeguards of :mod:`agents.agent`
-  (grazing hits and hits within ``hit_offset`` of an edge count as misses, a random hit after a
-  miss) and the registration-consistency evidence of :mod:`agents.consistency`.
+"""The agents' settings: :class:`TouchAgentConfig` (the paper's agents) and
+:class:`BeliefAgentConfig` (``mi``, ``mi_random``), with thresholds derived from the env's settings;
+the paper agents' named presets are in :mod:`agents.presets`.
 
 Thresholds that depend on the experiment are derived from the task the agent is told
 (:class:`agents.task.Task`, the env's ``info["task"]``), never fixed for the paper's: the
@@ -43,7 +34,7 @@ DEFAULT_TIQF_KWARGS = {"restarts": 18, "restart_deg": 45.0, "prune_after": 15}
 """TIQF settings of the agents beyond TIQF's defaults: restart rings at 15°, 30°, 45°; 15 iterations
 before pruning (see :mod:`agents.consistency`); ``tiqf_kwargs`` overrides them."""
 
-_TIQF_OWN_DEFAULTS = {
+TIQF_OWN_DEFAULTS = {
     k: inspect.signature(TIQF.__init__).parameters[k].default for k in DEFAULT_TIQF_KWARGS
 }  # TIQF's own restart settings, replacing the agents' (paper preset)
 
@@ -214,6 +205,17 @@ class TouchAgentConfig(_Settings):
         return DEFAULT_TIQF_KWARGS | self.tiqf_kwargs
 
 
+_BELIEF_CHOICES = {
+    "surface_from": ("start", "contact"),
+    "estimator": ("mean", "best"),
+    "estimate_by": ("mass", "likelihood"),
+    "confidence_metric": ("add", "adi"),
+    "search": ("hit", "info"),
+    "aim": ("belief", "estimate"),
+}
+"""The string settings of :class:`BeliefAgentConfig` and their choices."""
+
+
 @dataclass(frozen=True)
 class BeliefAgentConfig(_Settings):
     """Every setting of the belief agents (:class:`agents.belief_agent.BeliefAgent`) besides the
@@ -309,18 +311,10 @@ class BeliefAgentConfig(_Settings):
                 raise bad_value(name, value, "in [0, 1]")
         if not isinstance(self.plan_check_normals, bool):
             raise bad_value("plan_check_normals", self.plan_check_normals, "True or False")
-        if self.surface_from not in ("start", "contact"):
-            raise bad_value("surface_from", self.surface_from, "'start' or 'contact'")
-        if self.estimator not in ("mean", "best"):
-            raise bad_value("estimator", self.estimator, "'mean' or 'best'")
-        if self.estimate_by not in ("mass", "likelihood"):
-            raise bad_value("estimate_by", self.estimate_by, "'mass' or 'likelihood'")
-        if self.confidence_metric not in ("add", "adi"):
-            raise bad_value("confidence_metric", self.confidence_metric, "'add' or 'adi'")
-        if self.search not in ("hit", "info"):
-            raise bad_value("search", self.search, "'hit' or 'info'")
-        if self.aim not in ("belief", "estimate"):
-            raise bad_value("aim", self.aim, "'belief' or 'estimate'")
+        for name, choices in _BELIEF_CHOICES.items():
+            if getattr(self, name) not in choices:
+                expected = " or ".join(repr(c) for c in choices)
+                raise bad_value(name, getattr(self, name), expected)
         if not isinstance(self.belief_kwargs, dict):
             raise bad_value("belief_kwargs", self.belief_kwargs, "a dict of PoseBelief arguments")
 
@@ -340,60 +334,3 @@ class BeliefAgentConfig(_Settings):
         """The prior's rotation support (deg, ± per Euler axis): the task's
         ``prior_rotation_range_deg``."""
         return self.task.prior_rotation_range_deg
-
-
-@dataclass(frozen=True)
-class Preset:
-    """The paper agents' safeguards (see the module docstring).
-
-    Attributes:
-        name: the preset's name.
-        min_incidence_cos, hit_offset (m), random_after_miss: the miss safeguards of
-            :class:`agents.agent.TouchAgent`.
-        consistency: the free-space and prior-support penalties of :mod:`agents.consistency`
-            (with :data:`DEFAULT_TIQF_KWARGS`); False: TIQF with its own defaults.
-    """
-
-    name: str
-    min_incidence_cos: float
-    hit_offset: float
-    random_after_miss: bool
-    consistency: bool
-
-    def touch_agent_config(self, env: Task) -> TouchAgentConfig:
-        """The paper agents' :class:`TouchAgentConfig` for the task ``env``."""
-        return TouchAgentConfig(task=env, **self.touch_agent_kwargs(env))
-
-    def touch_agent_kwargs(self, env: Task) -> dict:
-        """The :class:`TouchAgentConfig` fields this preset derives from the task ``env``
-        (keyword arguments of :class:`agents.agent.TouchAgent`; the task itself is its own
-        argument)."""
-        kwargs = {
-            "min_incidence_cos": self.min_incidence_cos,
-            "hit_offset": self.hit_offset,
-            "random_after_miss": self.random_after_miss,
-        }
-        if self.consistency:
-            return kwargs | {
-                "free_space_margin": 3.0 * env.noise_std,  # 3 σ
-                "prior_max_deg": 2.0 * env.prior_rotation_range_deg,  # > the Euler box's reach
-            }
-        return kwargs | {
-            "free_space_margin": None,
-            "prior_max_deg": None,
-            "tiqf_kwargs": dict(_TIQF_OWN_DEFAULTS),
-        }
-
-
-PRESETS = {
-    "paper": Preset("paper", 0.0, 0.0, False, False),
-    "default": Preset("default", MIN_INCIDENCE_COS, 0.01, True, True),
-}
-"""The named presets; ``"default"`` is what the agents do when nothing is said."""
-
-
-def get_preset(name: str) -> Preset:
-    """The preset called ``name`` (a key of :data:`PRESETS`)."""
-    if name not in PRESETS:
-        raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {name!r}")
-    return PRESETS[name]

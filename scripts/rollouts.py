@@ -41,7 +41,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from tqdm import tqdm  # noqa: E402
 
 from agents import AGENT_NAMES  # noqa: E402
-from agents.config import PRESETS  # noqa: E402
 from agents.harness.backends import WorkerDied  # noqa: E402
 from agents.harness.batch import (  # noqa: E402
     BatchConfig,
@@ -54,6 +53,7 @@ from agents.harness.batch import (  # noqa: E402
 from agents.harness.cli import Parser  # noqa: E402
 from agents.harness.objects_batch import execute_objects, prepare_objects  # noqa: E402
 from agents.harness.rollout import ENV_IDS, RolloutSettings  # noqa: E402
+from agents.presets import PRESETS  # noqa: E402
 from envs.tasks import DEFAULT_TASK, TASKS  # noqa: E402
 from envs.ycb import OBJECT_SETS, expand_object_sets  # noqa: E402
 

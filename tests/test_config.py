@@ -4,14 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from agents.config import (
-    PRESETS,
-    TASK_SETTINGS,
-    BeliefAgentConfig,
-    TouchAgentConfig,
-    get_preset,
-)
+from agents.config import TASK_SETTINGS, BeliefAgentConfig, TouchAgentConfig
 from agents.harness.rollout import RolloutSettings
+from agents.presets import PRESETS, get_preset
 from agents.task import Task
 from agents.task import Task as EnvSettings
 

@@ -23,8 +23,8 @@ from scipy.spatial import cKDTree
 from agents import AGENT_NAMES, BELIEF_AGENTS, IcpEstimator, Task, agent_settings, make_agent
 from agents.base import TactileAgent, diagnostic
 from agents.checks import check_integers, check_reals
-from agents.config import get_preset
 from agents.harness.episode_metrics import rotation_nees
+from agents.presets import get_preset
 from agents.registry import check_reset_agent
 from agents.task import DEFAULT_NOISE_STD, DEFAULT_TIP_RADIUS
 from tiqf import metrics
@@ -86,7 +86,7 @@ class RolloutSettings:
         prior_translation_range, prior_rotation_range_deg: the prior's offsets (m, deg) when
             they differ from the task's (None: the task's).
         tip_radius: the probe tip's radius (m).
-        preset: the paper agents' preset, a key of :data:`agents.config.PRESETS`.
+        preset: the paper agents' preset, a key of :data:`agents.presets.PRESETS`.
         touches: touches per episode (the env's episode length).
         candidates: candidate rays per decision.
         n_random_touches: random touches before registration starts (paper: 3).
