@@ -42,6 +42,7 @@ from agents.belief import PoseBelief, SensorModel, tip_travel
 from agents.belief_moves import MoveKernel
 from agents.candidates import SurfaceAim
 from agents.config import MIN_INCIDENCE_COS, BeliefAgentConfig, Configured
+from agents.distance_grid import distance_grid
 from agents.geometry import RayCaster, hypothetical_contacts
 from agents.information import touch_information
 from agents.mode_search import ModeSearch
@@ -227,7 +228,8 @@ class BeliefAgent(Configured, BaseAgent):
     def _checked(self, rays: np.ndarray, scores: np.ndarray) -> np.ndarray:
         """(C,) scores: the best ``plan_check`` of ``scores`` (C,) by I(Z; K) re-scored by the
         update's likelihood (:func:`agents.update_information.update_information`, over
-        ``plan_check_hypotheses`` hypotheses drawn by weight), −inf for the others."""
+        ``plan_check_hypotheses`` hypotheses drawn by weight; without normals the surface
+        distances from :func:`agents.distance_grid.distance_grid`), −inf for the others."""
         b, J = self.belief, self.config.plan_check_hypotheses
         finite = np.flatnonzero(np.isfinite(scores))
         top = finite[np.argsort(-scores[finite], kind="stable")[: self.config.plan_check]]
@@ -235,8 +237,9 @@ class BeliefAgent(Configured, BaseAgent):
         out = np.full(len(scores), -np.inf)
         poses, w = b.poses[pick], np.full(J, 1.0 / J)
         normals = self.config.plan_check_normals
+        grid = None if normals else distance_grid(b.surface)  # built once per process
         out[top] = update_information(
-            self.caster, b.surface, self.sensor, rays[top], poses, w, normals=normals
+            self.caster, b.surface, self.sensor, rays[top], poses, w, normals=normals, grid=grid
         )
         return out
 

@@ -25,8 +25,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import logsumexp
 
+from agents.distance_grid import DistanceGrid
 from agents.geometry import RayCaster
-from agents.touch_model import MIN_TIP_COS, SensorModel, Surface, touch_log_likelihood
+from agents.touch_model import (
+    MIN_TIP_COS,
+    SensorModel,
+    Surface,
+    tip_travel,
+    touch_log_likelihood,
+)
 
 
 def predicted_touches(
@@ -68,30 +75,73 @@ def update_information(
     poses: np.ndarray,
     weights: np.ndarray,
     normals: bool = False,
+    grid: DistanceGrid | None = None,
 ) -> np.ndarray:
     """I_L (C,) nats of C candidate rays (C, 6) over J planning poses (J, 4, 4) with weights
     (J,) (normalized here): the module docstring's sum, ≥ 0 up to rounding; ``normals``: the
-    predicted contacts carry their surface normal (module docstring)."""
+    predicted contacts carry their surface normal (module docstring); ``grid`` (without
+    ``normals``): the surface distances from :class:`agents.distance_grid.DistanceGrid` instead
+    of the KD tree (:func:`grid_log_likelihood`)."""
     w = np.asarray(weights, float)
     if w.shape != (len(poses),) or not np.all(w >= 0.0) or w.sum() <= 0.0:
         raise ValueError(f"weights: expected {len(poses)} non-negative values, got {w.shape}")
     log_w = np.log(w / w.sum())  # −inf for a zero weight
     J, C = len(poses), len(rays)
     contact, points, n_pred = predicted_touches(caster, surface, rays, poses, sensor.tip_radius)
-    if not normals:
-        n_pred = np.zeros_like(n_pred)  # a zero normal: no normal factor
-    touches = np.broadcast_to(rays[None], (J, C, 6)).reshape(-1, 6)  # touch (j, c) on ray c
-    ll = touch_log_likelihood(
-        caster,
-        surface,
-        touches,
-        contact.reshape(-1),
-        points.reshape(-1, 3),
-        n_pred.reshape(-1, 3),
-        poses,
-        sensor,
-    ).reshape(J, J, C)  # [k, j, c] log L(z_jc | T_k)
+    if grid is not None and not normals:
+        ll = grid_log_likelihood(caster, grid, sensor, rays, contact, points, poses)
+    else:
+        if not normals:
+            n_pred = np.zeros_like(n_pred)  # a zero normal: no normal factor
+        touches = np.broadcast_to(rays[None], (J, C, 6)).reshape(-1, 6)  # touch (j, c) on ray c
+        ll = touch_log_likelihood(
+            caster,
+            surface,
+            touches,
+            contact.reshape(-1),
+            points.reshape(-1, 3),
+            n_pred.reshape(-1, 3),
+            poses,
+            sensor,
+        ).reshape(J, J, C)  # [k, j, c] log L(z_jc | T_k)
     mix = logsumexp(log_w[:, None, None] + ll, axis=0)  # (J, C) log Σ_k w_k L(z_jc | T_k)
     own = ll[np.arange(J), np.arange(J)]  # (J, C) log L(z_jc | T_j)
     gain = np.where(np.isfinite(log_w)[:, None], own - mix, 0.0)  # (J, C)
     return np.exp(log_w) @ gain  # Σ_j w_j [...]
+
+
+def grid_log_likelihood(
+    caster: RayCaster,
+    grid: DistanceGrid,
+    sensor: SensorModel,
+    rays: np.ndarray,
+    contact: np.ndarray,
+    points: np.ndarray,
+    poses: np.ndarray,
+) -> np.ndarray:
+    """log L(z_jc | T_k) (K, J, C) of the touches z_jc (``contact`` (J, C), ``points`` (J, C, 3)
+    world m, no normal) on rays (C, 6) for K poses (K, 4, 4): the formula of
+    :func:`~agents.touch_model.touch_log_likelihood` without the normal factor, with the surface
+    distance δ_k from ``grid`` and the tip travel of each pose cast once per ray (every z_jc on
+    ray c shares it)."""
+    travel, _ = tip_travel(caster, rays, poses, sensor.tip_radius)  # (K, C), NaN: miss
+    K, (J, C) = len(poses), contact.shape
+    crossed = np.isfinite(travel)  # the ray meets T_k
+    out = np.broadcast_to(np.where(crossed, np.log(sensor.miss_eps), 0.0)[:, None], (K, J, C))
+    out = out.copy()  # misses: log ε where the ray crossed T_k, else 0
+    j, c = np.nonzero(contact)
+    if j.size == 0:
+        return out
+    p = points[j, c]  # (H, 3) world
+    R, t = poses[:, :3, :3], poses[:, :3, 3]
+    p_obj = (p[None] - t[:, None]) @ R  # (K, H, 3) Rᵀ(p − t)
+    dist = grid.distance(p_obj.reshape(-1, 3)).reshape(K, -1)  # δ_k (K, H)
+    s2 = sensor.std**2
+    log_n = -0.5 * dist**2 / s2 - 0.5 * np.log(2.0 * np.pi * s2)  # log N(δ_k; 0, s²)
+    o, d = rays[c, :3], rays[c, 3:]
+    depth = np.einsum("hi,hi->h", p - o, d) - sensor.tip_radius  # the contact's tip travel
+    earlier = travel[:, c] < depth - 3.0 * sensor.std - sensor.tip_radius  # NaN compares False
+    log_n = log_n + np.where(earlier, np.log(sensor.miss_eps), 0.0)  # free space before p
+    log_u = np.log(sensor.outlier) - np.log(0.5)  # log ε U
+    out[:, j, c] = np.logaddexp(np.log1p(-sensor.outlier) + log_n, log_u)
+    return out

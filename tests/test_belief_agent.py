@@ -122,6 +122,7 @@ def test_until_the_first_contact_mi_searches_with_axis_rays_inside_the_workspace
     assert len(agent.last_decision.candidates) == 40
 
 
+@pytest.mark.slow  # builds the bunny's distance grid (~2 s)
 def test_plan_check_chooses_among_the_best_candidates_by_the_updates_likelihood():
     """With ``plan_check=5``, after a contact only five candidates keep a score (I_L >= 0, the
     update's expected information) and the choice is one of them; before it, I(Z; K) alone."""
