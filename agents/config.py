@@ -257,7 +257,7 @@ class BeliefAgentConfig(_Settings):
         plan_check: after a contact, ``mi`` re-scores its best ``plan_check`` candidates by
             I(Z; K) with the update's own likelihood (:mod:`agents.update_information`; 0:
             off); plan_check_hypotheses: J, its hypotheses (drawn by weight);
-            plan_check_normals: its predicted contacts carry a measured normal.
+            plan_check_normals: its predicted contacts carry a measured normal (README).
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
     """
 
@@ -280,7 +280,7 @@ class BeliefAgentConfig(_Settings):
     converged_at: float = 0.9
     confidence_metric: str = "add"
     mode_search: int = 400
-    plan_check: int = 0
+    plan_check: int = 24
     plan_check_hypotheses: int = 32
     plan_check_normals: bool = False
     belief_kwargs: dict = field(default_factory=dict)
