@@ -16,8 +16,8 @@ meets T_j's surface (the tip centre c_j = o + τ_j d stops r / cos θ before the
 contact point is c_j − r n_j, n_j the outward normal of the surface sample nearest q_j), with
 measured normal n_j when ``normals`` is set, else none (the normal factor left out: a noise-free
 normal overstates what a measured one tells, which is noisy at edges and on thin parts). Every
-z_j is scored by every T_k in one :func:`~agents.touch_model.touch_log_likelihood` call: J poses
-× J·C touches.
+z_j is scored by every T_k: J poses × J·C touches, by :func:`grid_log_likelihood` with a distance
+grid (what ``mi`` uses), else by one :func:`~agents.touch_model.touch_log_likelihood` call.
 """
 
 from __future__ import annotations
