@@ -185,7 +185,6 @@ def touch_log_likelihood(
     if c.size == 0:
         return out
     p, m, ray = points[c], normals[c], rays[c]  # (n, 3), (n, 3), (n, 6)
-    s2 = sensor.std**2
     R, t = poses[:, :3, :3], poses[:, :3, 3]
     p_obj = (p[None] - t[:, None]) @ R  # (K, n, 3) Rᵀ(p − t), object frame
     m_len = np.linalg.norm(m, axis=1)
@@ -194,7 +193,7 @@ def touch_log_likelihood(
     m_obj = m_unit[None] @ R  # (K, n, 3) Rᵀ m (a zero row: no normal)
     dist, n_obj = surface.nearest(p_obj.reshape(-1, 3), m_obj.reshape(-1, 3))
     dist, n_obj = dist.reshape(K, -1), n_obj.reshape(K, -1, 3)
-    log_n = -0.5 * dist**2 / s2 - 0.5 * np.log(2.0 * np.pi * s2)  # log N(δ_k; 0, s²)
+    log_v = None
     kappa = sensor.normal_kappa
     if kappa > 0.0 and use.any():
         log_c = np.log(kappa / (2.0 * np.pi * (1.0 - np.exp(-2.0 * kappa))))  # vMF on S², shifted
@@ -203,10 +202,35 @@ def touch_log_likelihood(
         if sensor.normal_outlier > 0.0:  # log[(1 − η) vMF + η / 4π]
             eta = sensor.normal_outlier
             log_v = np.logaddexp(np.log1p(-eta) + log_v, np.log(eta / (4.0 * np.pi)))
-        log_n = log_n + np.where(use[None], log_v, 0.0)
-    depth = np.einsum("ni,ni->n", p - ray[:, :3], ray[:, 3:]) - sensor.tip_radius  # tip travel
-    earlier = travel[:, c] < depth - 3.0 * sensor.std - sensor.tip_radius  # NaN compares False
-    log_n = log_n + np.where(earlier, np.log(sensor.miss_eps), 0.0)  # free space before p
-    log_u = np.log(sensor.outlier) - np.log(0.5)  # log ε U
-    out[:, c] = np.logaddexp(np.log1p(-sensor.outlier) + log_n, log_u)
+        log_v = np.where(use[None], log_v, 0.0)
+    out[:, c] = contact_log_likelihood(dist, log_v, travel[:, c], ray, p, sensor)
     return out
+
+
+def contact_log_likelihood(
+    dist: np.ndarray,
+    log_v: np.ndarray | None,
+    travel: np.ndarray,
+    rays: np.ndarray,
+    points: np.ndarray,
+    sensor: SensorModel,
+) -> np.ndarray:
+    """log[(1 − ε) N(δ_k; 0, s²) V_k F_k + ε U] (K, H) of H contacts for K poses: the contact
+    case of :func:`touch_log_likelihood`, shared with
+    :func:`agents.update_information.grid_log_likelihood`.
+
+    Args:
+        dist: δ_k (K, H) m, each contact's distance from each pose's surface.
+        log_v: log V_k (K, H), the normal factor (None: none).
+        travel: (K, H) m the tip's travel until it meets each pose on the contact's ray (NaN:
+            the ray misses it). rays: (H, 6) the contacts' rays. points: (H, 3) world m.
+    """
+    s2 = sensor.std**2
+    log_n = -0.5 * dist**2 / s2 - 0.5 * np.log(2.0 * np.pi * s2)  # log N(δ_k; 0, s²)
+    if log_v is not None:
+        log_n = log_n + log_v  # · V_k
+    depth = np.einsum("hi,hi->h", points - rays[:, :3], rays[:, 3:]) - sensor.tip_radius
+    earlier = travel < depth - 3.0 * sensor.std - sensor.tip_radius  # NaN compares False
+    log_n = log_n + np.where(earlier, np.log(sensor.miss_eps), 0.0)  # F_k: free space before p
+    log_u = np.log(sensor.outlier) - np.log(0.5)  # log ε U
+    return np.logaddexp(np.log1p(-sensor.outlier) + log_n, log_u)

@@ -31,6 +31,7 @@ from agents.touch_model import (
     MIN_TIP_COS,
     SensorModel,
     Surface,
+    contact_log_likelihood,
     tip_travel,
     touch_log_likelihood,
 )
@@ -121,9 +122,9 @@ def grid_log_likelihood(
 ) -> np.ndarray:
     """log L(z_jc | T_k) (K, J, C) of the touches z_jc (``contact`` (J, C), ``points`` (J, C, 3)
     world m, no normal) on rays (C, 6) for K poses (K, 4, 4): the formula of
-    :func:`~agents.touch_model.touch_log_likelihood` without the normal factor, with the surface
-    distance δ_k from ``grid`` and the tip travel of each pose cast once per ray (every z_jc on
-    ray c shares it)."""
+    :func:`~agents.touch_model.touch_log_likelihood` without the normal factor (its contact case,
+    :func:`~agents.touch_model.contact_log_likelihood`), with the surface distance δ_k from
+    ``grid`` and the tip travel of each pose cast once per ray (every z_jc on ray c shares it)."""
     travel, _ = tip_travel(caster, rays, poses, sensor.tip_radius)  # (K, C), NaN: miss
     K, (J, C) = len(poses), contact.shape
     crossed = np.isfinite(travel)  # the ray meets T_k
@@ -136,12 +137,5 @@ def grid_log_likelihood(
     R, t = poses[:, :3, :3], poses[:, :3, 3]
     p_obj = (p[None] - t[:, None]) @ R  # (K, H, 3) Rᵀ(p − t)
     dist = grid.distance(p_obj.reshape(-1, 3)).reshape(K, -1)  # δ_k (K, H)
-    s2 = sensor.std**2
-    log_n = -0.5 * dist**2 / s2 - 0.5 * np.log(2.0 * np.pi * s2)  # log N(δ_k; 0, s²)
-    o, d = rays[c, :3], rays[c, 3:]
-    depth = np.einsum("hi,hi->h", p - o, d) - sensor.tip_radius  # the contact's tip travel
-    earlier = travel[:, c] < depth - 3.0 * sensor.std - sensor.tip_radius  # NaN compares False
-    log_n = log_n + np.where(earlier, np.log(sensor.miss_eps), 0.0)  # free space before p
-    log_u = np.log(sensor.outlier) - np.log(0.5)  # log ε U
-    out[:, j, c] = np.logaddexp(np.log1p(-sensor.outlier) + log_n, log_u)
+    out[:, j, c] = contact_log_likelihood(dist, None, travel[:, c], rays[c], p, sensor)
     return out
