@@ -114,7 +114,9 @@ class BeliefAgent(Configured, BaseAgent):
             rotation_range=float(np.deg2rad(cfg.rotation_range_deg)),
             **cfg.belief_kwargs,
         )
-        self.searcher = ModeSearch(cfg.mode_search) if cfg.mode_search else None
+        self.searcher = None
+        if cfg.mode_search:
+            self.searcher = ModeSearch(cfg.mode_search, polish=cfg.mode_polish)
         surface = self.belief.surface
         self._surface_aim = (
             SurfaceAim(surface.points, surface.normals) if cfg.surface_share > 0.0 else None

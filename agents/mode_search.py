@@ -19,6 +19,11 @@ surface at the measured point, with the surface's normal along the measured norm
   when its log posterior is within ``margin`` nats of the belief's best hypothesis (or above).
   On the ``table`` task every proposal and refinement is projected onto the table first
   (:meth:`agents.belief.PoseBelief.project`: the nearest stable pose, its yaw and position).
+* :func:`polish_pose`: a local scaling series on the log posterior from the belief's best
+  hypothesis (the optional ``polish``, once the agent is converged): K hypotheses leave the posterior's peak between them,
+  and a converged belief whose moves are scaled to its own small spread does not climb to a
+  better pose ~1 cm away. When no other mode is found and the polished pose beats the best
+  hypothesis by ``polish_gain`` nats, it is the new mode, however much mass lies within 1 cm.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from agents.belief_moves import flip_poses
+from agents.belief_moves import flip_poses, offsets_to_poses
 from agents.checks import check_integers
 
 
@@ -122,6 +127,33 @@ def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     return S
 
 
+POLISH_SCALES = (1.0, 0.5, 0.25)
+""":func:`polish_pose`'s translation scales in units of the sensor's s (the contact noise)."""
+
+
+def polish_pose(belief, start: np.ndarray, rng: np.random.Generator, n: int):
+    """The pose (4, 4) of highest log posterior that a local scaling series from ``start``
+    (4, 4) finds, and that log posterior: per scale σ_t = s × :data:`POLISH_SCALES` (m, s the
+    sensor's std) and σ_r = σ_t / ρ (rad, ρ the RMS distance of the surface samples from their
+    centroid: a turn that moves the surface by about σ_t), n poses start ⊕ N(0, diag(σ_t², σ_r²))
+    in the body frame (projected onto the table on the ``table`` task), the best kept when it
+    beats the current one."""
+    pts = belief.surface.points
+    rho = float(np.sqrt(np.mean(np.sum((pts - pts.mean(axis=0)) ** 2, axis=1))))  # ρ, m
+    current, best = start, float(belief.log_posterior(start[None])[0])
+    for scale in POLISH_SCALES:
+        sigma_t = scale * belief.sensor.std  # σ_t, m
+        offsets = np.hstack(
+            [rng.normal(0.0, sigma_t, (n, 3)), rng.normal(0.0, sigma_t / rho, (n, 3))]
+        )  # (n, 6): translation m, Euler xyz rad
+        candidates = belief.project(current @ offsets_to_poses(np.eye(4), offsets))
+        lp = belief.log_posterior(candidates)
+        k = int(np.argmax(lp))
+        if lp[k] > best:
+            current, best = candidates[k], float(lp[k])
+    return current, best
+
+
 class ModeSearch:
     """Finds a pose mode that the belief misses (module docstring).
 
@@ -132,6 +164,9 @@ class ModeSearch:
         margin: a mode within this many nats below the belief's best hypothesis is kept.
         represented: the belief's mass within 1 cm (ADD) of a mode that counts as holding it.
         min_contacts: contacts before a search (>= 3: ICP fixes a rotation from three).
+        polish: poses per scale of :func:`polish_pose` from the belief's best hypothesis after
+            each search of a settled belief (``twins_only``) that finds no other mode (0: none).
+        polish_gain: nats by which the polished pose must beat the best hypothesis.
     """
 
     def __init__(
@@ -142,19 +177,26 @@ class ModeSearch:
         margin: float = 4.6,
         represented: float = 0.05,
         min_contacts: int = 3,
+        polish: int = 0,
+        polish_gain: float = 1.0,
     ) -> None:
-        if not (np.isfinite(margin) and margin >= 0.0):
-            raise ValueError(f"margin must be a finite number of nats >= 0, got {margin!r}")
+        for name, value in (("margin", margin), ("polish_gain", polish_gain)):
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be a finite number of nats >= 0, got {value!r}")
         if not 0.0 <= represented <= 1.0:
             raise ValueError(f"represented must be in [0, 1], got {represented!r}")
         self.n_proposals, self.n_refine, self.iterations = n_proposals, n_refine, iterations
-        self.min_contacts = min_contacts
-        check_integers(self, {"n_proposals": 1, "n_refine": 1, "iterations": 1, "min_contacts": 3})
+        self.min_contacts, self.polish = min_contacts, polish
+        minimum = {"n_proposals": 1, "n_refine": 1, "iterations": 1, "min_contacts": 3, "polish": 0}
+        check_integers(self, minimum)
         self.margin, self.represented = float(margin), float(represented)
+        self.polish_gain = float(polish_gain)
 
     def find(self, belief, rng: np.random.Generator, twins_only: bool = False) -> np.ndarray | None:
         """The (4, 4) pose of a mode the belief (:class:`agents.belief.PoseBelief`) misses, or
-        None (too few contacts, nothing as likely as the belief's best, or already held).
+        None (too few contacts, nothing as likely as the belief's best, or already held; with
+        ``polish`` and ``twins_only``, else the polished best hypothesis when it gains
+        ``polish_gain``).
         ``twins_only``: no point-pair proposals, only the twins (a settled belief: the cost no
         longer grows with the episode's touches times ``n_proposals``)."""
         contact = belief.contact
@@ -181,7 +223,15 @@ class ModeSearch:
         best = float(np.max(belief.log_lik))
         for k in np.argsort(lp_refined)[::-1]:
             if not lp_refined[k] > best - self.margin:
-                return None
+                break
             if belief.confidence(refined[k]) < self.represented:
                 return refined[k]
-        return None
+        return self._polished(belief, best, rng) if twins_only else None
+
+    def _polished(self, belief, best: float, rng: np.random.Generator) -> np.ndarray | None:
+        """:func:`polish_pose` from the belief's best hypothesis (log posterior ``best``) when
+        it gains ``polish_gain`` nats, else None (also with ``polish`` = 0)."""
+        if not self.polish:
+            return None
+        pose, lp = polish_pose(belief, belief.best(), rng, self.polish)
+        return pose if lp > best + self.polish_gain else None

@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from agents.belief import PoseBelief, SensorModel
 from agents.belief_moves import poses_to_offsets
 from agents.geometry import RayCaster
-from agents.mode_search import ModeSearch, point_pair_poses, refine_poses
+from agents.mode_search import ModeSearch, point_pair_poses, polish_pose, refine_poses
 from agents.touch_model import Surface
 from envs.objects import resolve_object
 
@@ -110,7 +110,56 @@ def test_the_search_adds_nothing_when_the_belief_holds_the_best_mode(caster, sur
     assert ModeSearch().find(belief, rng) is None
 
 
+def _collapsed_near(caster, surface, truth, offset, rng):
+    """A belief after 12 contacts on ``truth`` (5 mm noise) whose every hypothesis sits at
+    ``truth`` moved by ``offset`` (4, 4), body frame."""
+    belief = PoseBelief(caster, SensorModel(), 100, 0.05, 0.5)
+    belief.reset(truth, rng)
+    points, normals, rays = _touches(surface, truth, 12, rng)
+    points = points + rng.normal(scale=0.005, size=points.shape)
+    for p, m, ray in zip(points, normals, rays, strict=True):
+        belief.update(ray, True, p, m, rng)
+    wrong = truth @ offset
+    theta, _ = poses_to_offsets(belief.prior, np.repeat(wrong[None], belief.K, 0), belief.half)
+    belief.theta, belief.poses = theta, np.repeat(wrong[None], belief.K, 0)
+    belief.ll = belief._score(belief.poses, np.arange(len(belief.rays)))
+    return belief
+
+
+def test_the_polish_climbs_from_a_pose_a_centimetre_off(caster, surface):
+    rng = np.random.default_rng(6)
+    truth = _pose([0.2, -0.3, 0.1], [0.01, 0.0, -0.01])
+    off = _pose([0.0, 0.12, 0.0], [0.006, -0.004, 0.0])  # 7° and 7 mm
+    belief = _collapsed_near(caster, surface, truth, off, rng)
+    start = belief.best()
+    pose, lp = polish_pose(belief, start, np.random.default_rng(0), 150)
+    assert lp == pytest.approx(belief.log_posterior(pose[None])[0])
+    assert lp > belief.log_posterior(start[None])[0] + 1.0  # it climbs
+    assert _add(pose, truth, surface.points) < 0.5 * _add(start, truth, surface.points)
+    again, lp_again = polish_pose(belief, start, np.random.default_rng(0), 150)
+    np.testing.assert_array_equal(again, pose)  # the generator alone decides
+    assert belief.confidence(pose) > ModeSearch().represented  # "held" by the 1 cm rule, yet:
+    mode = ModeSearch(polish=150).find(belief, np.random.default_rng(0), twins_only=True)
+    assert mode is not None
+    assert _add(mode, truth, surface.points) < _add(start, truth, surface.points)
+    assert ModeSearch().find(belief, np.random.default_rng(0), twins_only=True) is None
+
+
+def test_the_polish_never_leaves_a_better_start(caster, surface):
+    rng = np.random.default_rng(7)
+    truth = _pose([0.0, 0.4, -0.2], [0.0, 0.01, 0.0])
+    belief = _collapsed_near(caster, surface, truth, np.eye(4), rng)
+    start = belief.best()
+    lp0 = belief.log_posterior(start[None])[0]
+    _, lp = polish_pose(belief, start, np.random.default_rng(1), 20)
+    assert lp >= lp0
+
+
 def test_the_search_checks_its_settings():
+    with pytest.raises(ValueError, match="polish_gain"):
+        ModeSearch(polish_gain=-1.0)
+    with pytest.raises(ValueError, match="polish"):
+        ModeSearch(polish=-1)
     with pytest.raises(ValueError, match="n_proposals"):
         ModeSearch(n_proposals=0)
     with pytest.raises(ValueError, match="min_contacts"):
