@@ -20,10 +20,11 @@ surface at the measured point, with the surface's normal along the measured norm
   On the ``table`` task every proposal and refinement is projected onto the table first
   (:meth:`agents.belief.PoseBelief.project`: the nearest stable pose, its yaw and position).
 * :func:`polish_pose`: a local scaling series on the log posterior from the belief's best
-  hypothesis (the optional ``polish``, once the agent is converged): K hypotheses leave the posterior's peak between them,
-  and a converged belief whose moves are scaled to its own small spread does not climb to a
-  better pose ~1 cm away. When no other mode is found and the polished pose beats the best
-  hypothesis by ``polish_gain`` nats, it is the new mode, however much mass lies within 1 cm.
+  hypothesis (the optional ``polish``, once the agent is converged): K hypotheses leave the
+  posterior's peak between them, and a converged belief whose moves are scaled to its own small
+  spread does not climb to a better pose ~1 cm away. When no other mode is found and the
+  polished pose beats the best hypothesis by ``polish_gain`` nats, it is the new mode, however
+  much mass lies within 1 cm.
 """
 
 from __future__ import annotations
