@@ -255,7 +255,9 @@ class BeliefAgentConfig(_Settings):
         mode_search: point-pair proposals of the global mode search after each touch once
             three contacts are known (:class:`agents.mode_search.ModeSearch`; 0: none);
             mode_polish: poses per scale of its local polish of the best hypothesis
-            (:func:`agents.mode_search.polish_pose`; 0: none).
+            (:func:`agents.mode_search.polish_pose`; 0: none); polish_estimate: poses per scale
+            of the same polish for the estimate alone, once converged (the belief untouched;
+            0: none).
         plan_check: after a contact, ``mi`` re-scores its best ``plan_check`` candidates by
             I(Z; K) with the update's own likelihood (:mod:`agents.update_information`; 0:
             off); plan_check_hypotheses: J, its hypotheses (drawn by weight);
@@ -283,6 +285,7 @@ class BeliefAgentConfig(_Settings):
     confidence_metric: str = "add"
     mode_search: int = 400
     mode_polish: int = 0
+    polish_estimate: int = 0
     plan_check: int = 24
     plan_check_hypotheses: int = 32
     plan_check_normals: bool = False
@@ -299,6 +302,7 @@ class BeliefAgentConfig(_Settings):
                 "n_model_points": 3,
                 "mode_search": 0,
                 "mode_polish": 0,
+                "polish_estimate": 0,
                 "plan_check": 0,
                 "plan_check_hypotheses": 2,
             },

@@ -131,6 +131,9 @@ def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
 POLISH_SCALES = (1.0, 0.5, 0.25)
 """:func:`polish_pose`'s translation scales in units of the sensor's s (the contact noise)."""
 
+POLISH_GAIN = 1.0
+"""Nats by which a polished pose must beat what it would replace (the default ``polish_gain``)."""
+
 
 def polish_pose(belief, start: np.ndarray, rng: np.random.Generator, n: int):
     """The pose (4, 4) of highest log posterior that a local scaling series from ``start``
@@ -179,7 +182,7 @@ class ModeSearch:
         represented: float = 0.05,
         min_contacts: int = 3,
         polish: int = 0,
-        polish_gain: float = 1.0,
+        polish_gain: float = POLISH_GAIN,
     ) -> None:
         for name, value in (("margin", margin), ("polish_gain", polish_gain)):
             if not (np.isfinite(value) and value >= 0.0):

@@ -146,3 +146,37 @@ def test_plan_check_chooses_among_the_best_candidates_by_the_updates_likelihood(
     assert np.isfinite(scores[agent.last_decision.chosen])
     with pytest.raises(ValueError, match="plan_check"):
         make_agent("mi", MESH, np.random.default_rng(0), plan_check=-1)
+
+
+@pytest.mark.slow
+def test_polish_estimate_moves_a_converged_estimate_to_a_more_likely_pose():
+    from scipy.spatial.transform import Rotation
+
+    from agents.belief_moves import poses_to_offsets
+
+    rng = np.random.default_rng(8)
+    agent = make_agent("mi", MESH, rng, n_candidates=20, n_hypotheses=100, polish_estimate=60)
+    agent.reset(PRIOR)
+    truth = np.eye(4)
+    truth[:3, 3] = PRIOR["prior_pose"][:3]
+    b = agent.belief
+    i = rng.choice(len(b.surface.points), 12, replace=False)
+    points = b.surface.points[i] + truth[:3, 3] + rng.normal(scale=0.005, size=(12, 3))
+    for p, m in zip(points, b.surface.normals[i], strict=True):
+        b.update(np.concatenate([p + 0.15 * m, -m]), True, p, m, rng)
+    agent._points = points
+    off = np.eye(4)
+    off[:3, :3] = Rotation.from_rotvec([0.0, 0.12, 0.0]).as_matrix()
+    off[:3, 3] = [0.006, -0.004, 0.0]
+    wrong = truth @ off  # 7° and 7 mm off: every hypothesis there
+    b.theta = poses_to_offsets(b.prior, np.repeat(wrong[None], b.K, 0), b.half)[0]
+    b.poses = np.repeat(wrong[None], b.K, 0)
+    b.ll = b._score(b.poses, np.arange(len(b.rays)))
+    pose, confidence = agent._polish(wrong, 1.0)
+    lp = b.log_posterior(np.stack([wrong, pose]))
+    assert lp[1] > lp[0] + 1.0  # the polish gained at least a nat, and the estimate moved
+    assert np.linalg.norm(pose[:3, 3] - truth[:3, 3]) < np.linalg.norm(off[:3, 3])
+    assert confidence == pytest.approx(agent._confidence_of(pose))
+    same, kept = agent._polish(pose, 0.5)  # from its own result nothing gains a nat
+    np.testing.assert_array_equal(same, pose)
+    assert kept == 0.5
