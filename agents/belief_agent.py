@@ -45,7 +45,7 @@ from agents.config import MIN_INCIDENCE_COS, BeliefAgentConfig, Configured
 from agents.distance_grid import distance_grid
 from agents.geometry import RayCaster, hypothetical_contacts
 from agents.information import touch_information
-from agents.mode_search import POLISH_GAIN, ModeSearch, polish_pose
+from agents.mode_search import ModeSearch, polish_beyond
 from agents.observation import Touch
 from agents.resampling import systematic
 from agents.samples import even_samples
@@ -260,17 +260,16 @@ class BeliefAgent(Configured, BaseAgent):
         return True
 
     def _polish(self, estimate: np.ndarray, confidence: float | None):
-        """The best hypothesis polished (:func:`agents.mode_search.polish_pose`,
+        """The best hypothesis polished (:func:`agents.mode_search.polish_beyond`,
         ``polish_estimate`` poses per scale) and its confidence, when its log posterior beats
         the estimate (4, 4)'s by :data:`agents.mode_search.POLISH_GAIN`; else the estimate and
         ``confidence`` as they are. The belief is not changed."""
         if len(self._points) < 3:
             return estimate, confidence
         b = self.belief
-        pose, lp = polish_pose(b, b.best(), self.rng, self.config.polish_estimate)
-        if lp > b.log_posterior(estimate[None])[0] + POLISH_GAIN:
-            return pose, self._confidence_of(pose)
-        return estimate, confidence
+        reference = b.log_posterior(estimate[None])[0]
+        pose = polish_beyond(b, self.rng, self.config.polish_estimate, reference)
+        return (estimate, confidence) if pose is None else (pose, self._confidence_of(pose))
 
     def _checkpoint(self):
         """Put back the belief (its arrays copied), the generator, the estimate and the reseed

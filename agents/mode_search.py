@@ -158,6 +158,16 @@ def polish_pose(belief, start: np.ndarray, rng: np.random.Generator, n: int):
     return current, best
 
 
+def polish_beyond(
+    belief, rng: np.random.Generator, n: int, reference: float, gain: float = POLISH_GAIN
+) -> np.ndarray | None:
+    """:func:`polish_pose` from the belief's best hypothesis (``n`` poses per scale): the
+    polished pose (4, 4) when its log posterior beats ``reference`` (nats) by ``gain``, else
+    None."""
+    pose, lp = polish_pose(belief, belief.best(), rng, n)
+    return pose if lp > reference + gain else None
+
+
 class ModeSearch:
     """Finds a pose mode that the belief misses (module docstring).
 
@@ -198,11 +208,11 @@ class ModeSearch:
 
     def find(self, belief, rng: np.random.Generator, twins_only: bool = False) -> np.ndarray | None:
         """The (4, 4) pose of a mode the belief (:class:`agents.belief.PoseBelief`) misses, or
-        None (too few contacts, nothing as likely as the belief's best, or already held; with
-        ``polish`` and ``twins_only``, else the polished best hypothesis when it gains
-        ``polish_gain``).
+        None (too few contacts, nothing as likely as the belief's best, or already held).
         ``twins_only``: no point-pair proposals, only the twins (a settled belief: the cost no
-        longer grows with the episode's touches times ``n_proposals``)."""
+        longer grows with the episode's touches times ``n_proposals``); with ``polish``, such a
+        search that finds no mode returns the polished best hypothesis when it gains
+        ``polish_gain`` (:meth:`_polished`)."""
         contact = belief.contact
         if int(contact.sum()) < self.min_contacts:
             return None
@@ -233,9 +243,8 @@ class ModeSearch:
         return self._polished(belief, best, rng) if twins_only else None
 
     def _polished(self, belief, best: float, rng: np.random.Generator) -> np.ndarray | None:
-        """:func:`polish_pose` from the belief's best hypothesis (log posterior ``best``) when
-        it gains ``polish_gain`` nats, else None (also with ``polish`` = 0)."""
+        """:func:`polish_beyond` the belief's best hypothesis (log posterior ``best``) by
+        ``polish_gain``, or None (also with ``polish`` = 0)."""
         if not self.polish:
             return None
-        pose, lp = polish_pose(belief, belief.best(), rng, self.polish)
-        return pose if lp > best + self.polish_gain else None
+        return polish_beyond(belief, rng, self.polish, best, self.polish_gain)

@@ -138,6 +138,7 @@ def test_the_polish_climbs_from_a_pose_a_centimetre_off(caster, surface):
     assert _add(pose, truth, surface.points) < 0.5 * _add(start, truth, surface.points)
     again, lp_again = polish_pose(belief, start, np.random.default_rng(0), 150)
     np.testing.assert_array_equal(again, pose)  # the generator alone decides
+    assert lp_again == lp
     assert belief.confidence(pose) > ModeSearch().represented  # "held" by the 1 cm rule, yet:
     mode = ModeSearch(polish=150).find(belief, np.random.default_rng(0), twins_only=True)
     assert mode is not None
@@ -145,14 +146,18 @@ def test_the_polish_climbs_from_a_pose_a_centimetre_off(caster, surface):
     assert ModeSearch().find(belief, np.random.default_rng(0), twins_only=True) is None
 
 
-def test_the_polish_never_leaves_a_better_start(caster, surface):
+def test_from_the_truth_the_polish_finds_the_noisy_maximum_nearby(caster, surface):
+    """With noisy touches the log posterior peaks a little off the truth: the polish climbs
+    from the truth (what failure_kinds.py relies on) and stays within 1 cm of it."""
     rng = np.random.default_rng(7)
     truth = _pose([0.0, 0.4, -0.2], [0.0, 0.01, 0.0])
     belief = _collapsed_near(caster, surface, truth, np.eye(4), rng)
     start = belief.best()
     lp0 = belief.log_posterior(start[None])[0]
-    _, lp = polish_pose(belief, start, np.random.default_rng(1), 20)
+    pose, lp = polish_pose(belief, start, np.random.default_rng(1), 60)
     assert lp >= lp0
+    assert lp > lp0 + 0.1  # the truth is not the maximum
+    assert _add(pose, truth, surface.points) < 0.01  # 12 contacts of 5 mm noise: ~5 mm off
 
 
 def test_the_search_checks_its_settings():

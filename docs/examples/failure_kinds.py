@@ -34,16 +34,11 @@ import numpy as np
 from agents.belief_moves import offsets_to_poses
 from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings
 from agents.mode_search import refine_poses
+from tiqf.metrics import add
 from tiqf.quaternion import pose_to_matrix
 
 MARGIN = 1.0
 """Nats between L(near truth) and L(answer) that make a failure *inference* or *evidence*."""
-
-
-def _add(A: np.ndarray, B: np.ndarray, points: np.ndarray) -> float:
-    """ADD (m) between poses A and B (4, 4) over object-frame points (n, 3)."""
-    a, b = points @ A[:3, :3].T + A[:3, 3], points @ B[:3, :3].T + B[:3, 3]
-    return float(np.linalg.norm(a - b, axis=1).mean())
 
 
 def near_truth(belief, truth: np.ndarray, near: float, n: int, rng) -> float:
@@ -57,7 +52,7 @@ def near_truth(belief, truth: np.ndarray, near: float, n: int, rng) -> float:
         poses = np.concatenate([poses, refine_poses(truth[None], contacts, belief.surface, 8)])
     poses = belief.project(poses)
     points = belief.surface.points[::50]
-    close = np.array([_add(P, truth, points) < near for P in poses])
+    close = np.array([add(truth, P, points) < near for P in poses])
     return float(np.max(np.where(close, belief.log_posterior(poses), -np.inf)))
 
 
@@ -85,7 +80,8 @@ class _LastTouch:
         self.out["confidence"] = float(agent.confidence)
         self.out["mass_near_truth"] = float(b.confidence(self.truth))
         if self.out["contacts"] == 0:
-            self.out |= {"kind": "no contact", "truth_minus_answer": float("nan")}
+            nan = float("nan")
+            self.out |= {"kind": "no contact", "truth_minus_answer": nan, "truth_minus_best": nan}
             return
         top = near_truth(b, self.truth, self.near, self.n, np.random.default_rng(0))
         gap = top - answer  # L(near truth) − L(answer), nats
