@@ -66,9 +66,14 @@ def test_a_second_run_and_a_resume_into_a_folder_in_use_are_refused(tmp_path):
     out = tmp_path / "out"
     first = start(["--criteria", "kl,random", "--seed", "1", "--runs", "40"], out)
     wait_for_rows(first, out, 1)
-    assert_refused_naming(start(["--criteria", "mi", "--seed", "2", "--runs", "40"], out), first)
-    resume = start(["--criteria", "kl,random", "--seed", "1", "--runs", "40", "--resume"], out)
-    assert_refused_naming(resume, first)
+    first.send_signal(signal.SIGSTOP)  # on a fast machine it would finish before the resume
+    try:
+        mi = start(["--criteria", "mi", "--seed", "2", "--runs", "40"], out)
+        assert_refused_naming(mi, first)
+        resume = start(["--criteria", "kl,random", "--seed", "1", "--runs", "40", "--resume"], out)
+        assert_refused_naming(resume, first)
+    finally:
+        first.send_signal(signal.SIGCONT)
     _, err = first.communicate(timeout=600)
     assert first.returncode == 0, err[-2000:]
     cfg = json.loads((out / "config.json").read_text())
