@@ -22,7 +22,10 @@ Per episode (same protocol as :class:`agents.agent.TouchAgent`)::
   from it, and the estimate is whichever of the two has more of the belief's mass within
   ``confidence_radius`` (the posterior probability of a success; ``estimate_by="likelihood"``:
   whichever the posterior density prefers, which picked likelihood peaks 8 mm off the belief's
-  mass on the global block).
+  mass on the global block). Once the belief has collapsed (its estimate held ``converged_at``
+  of the mass at the previous touch), a local scaling series on the log posterior
+  (``polish_estimate`` poses per scale, :meth:`BeliefAgent._polish`, docs/math.md §5.3b)
+  replaces the estimate when it finds a pose 1 nat more likely; the belief is not changed.
 * How sure (:attr:`BeliefAgent.confidence`, :attr:`BeliefAgent.converged`): the belief's
   posterior mass within ``confidence_radius`` (1 cm) of the estimate, by ADD (ADD-S with
   ``confidence_metric="adi"``); ``converged`` once it reaches ``converged_at`` (0.9). A wrong
@@ -45,7 +48,7 @@ from agents.config import MIN_INCIDENCE_COS, BeliefAgentConfig, Configured
 from agents.distance_grid import distance_grid
 from agents.geometry import RayCaster, hypothetical_contacts
 from agents.information import touch_information
-from agents.mode_search import ModeSearch, polish_beyond
+from agents.mode_search import POLISH_GAIN, ModeSearch, polish_pose
 from agents.observation import Touch
 from agents.resampling import systematic
 from agents.samples import even_samples
@@ -127,12 +130,15 @@ class BeliefAgent(Configured, BaseAgent):
         self.filter = TIQF(model_points, np.eye(4), noise_std=cfg.noise_std, restarts=0)
         self._estimate: np.ndarray | None = None
         self._confidence = 0.0
+        self._held = False  # the belief's own estimate had converged_at of its mass (last touch)
+        self._polished: np.ndarray | None = None  # the last polished estimate (4, 4) kept
 
     # ------------------------------------------------------------------ episode protocol
     def _start(self, prior: np.ndarray) -> None:
         self.belief.reset(prior, self.rng, self.table_prior)
         self._estimate = prior
         self._confidence = self._confidence_of(prior)
+        self._held, self._polished = self.converged, None
         self.reseeds = 0
 
     def _decide(self) -> Decision:
@@ -249,40 +255,52 @@ class BeliefAgent(Configured, BaseAgent):
         """Update the belief with the touch just made; refine the estimate with TIQF."""
         self.belief.update(ray, touch.contact, touch.point, touch.normal, self.rng)
         if self.searcher is not None:
-            mode = self.searcher.find(self.belief, self.rng, twins_only=self.converged)
+            mode = self.searcher.find(self.belief, self.rng, twins_only=self._held)
             if mode is not None:
                 self.reseeds += self.belief.transplant(mode, self.rng) > 0
-        settled = self.converged  # before this touch's estimate
-        self._estimate, confidence = self._refine()
+        settled = self._held  # before this touch's estimate
+        estimate, confidence = self._refine()
+        if confidence is None:
+            confidence = self._confidence_of(estimate)
+        self._held = confidence >= self.config.converged_at  # the belief's collapse, unpolished
         if settled and self.config.polish_estimate:
-            self._estimate, confidence = self._polish(self._estimate, confidence)
-        self._confidence = self._confidence_of(self._estimate) if confidence is None else confidence
+            estimate, confidence = self._polish(estimate, confidence)
+        self._estimate, self._confidence = estimate, confidence
         return True
 
-    def _polish(self, estimate: np.ndarray, confidence: float | None):
-        """The best hypothesis polished (:func:`agents.mode_search.polish_beyond`,
-        ``polish_estimate`` poses per scale) and its confidence, when its log posterior beats
-        the estimate (4, 4)'s by :data:`agents.mode_search.POLISH_GAIN`; else the estimate and
-        ``confidence`` as they are. The belief is not changed."""
+    def _polish(self, estimate: np.ndarray, confidence: float):
+        """The polished pose (:func:`agents.mode_search.polish_pose`, ``polish_estimate``
+        poses per scale) and its confidence, when its log posterior beats the estimate (4, 4)'s
+        by :data:`agents.mode_search.POLISH_GAIN`; else the estimate and ``confidence`` as they
+        are. The series starts from whichever of the belief's best hypothesis and the last
+        polished estimate kept has the higher log posterior (a warm start: the belief does not
+        hold the polished pose, so each touch would otherwise climb to it again). The belief is
+        not changed."""
         if len(self._points) < 3:
             return estimate, confidence
         b = self.belief
+        starts = [b.best()] + ([] if self._polished is None else [self._polished])
+        start = starts[int(np.argmax(b.log_posterior(np.stack(starts))))]
         reference = b.log_posterior(estimate[None])[0]
-        pose = polish_beyond(b, self.rng, self.config.polish_estimate, reference)
-        return (estimate, confidence) if pose is None else (pose, self._confidence_of(pose))
+        pose, lp = polish_pose(b, start, self.rng, self.config.polish_estimate)
+        self._polished = pose if lp > reference + POLISH_GAIN else None
+        if self._polished is None:
+            return estimate, confidence
+        return pose, self._confidence_of(pose)
 
     def _checkpoint(self):
-        """Put back the belief (its arrays copied), the generator, the estimate and the reseed
-        count as they are now, if the update raises (``observe`` is transactional)."""
+        """Put back the belief (its arrays copied), the generator, the estimate, the collapse
+        flag, the kept polished pose and the reseed count as they are now, if the update raises
+        (``observe`` is transactional)."""
         belief = {k: _copied(v) for k, v in vars(self.belief).items()}
         rng_state = self.rng.bit_generator.state
-        mine = (self._estimate, self._confidence, self.reseeds)
+        mine = (self._estimate, self._confidence, self._held, self._polished, self.reseeds)
 
         def restore() -> None:
             vars(self.belief).clear()
             vars(self.belief).update(belief)
             self.rng.bit_generator.state = rng_state
-            self._estimate, self._confidence, self.reseeds = mine
+            self._estimate, self._confidence, self._held, self._polished, self.reseeds = mine
 
         return restore
 

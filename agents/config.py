@@ -256,8 +256,9 @@ class BeliefAgentConfig(_Settings):
             three contacts are known (:class:`agents.mode_search.ModeSearch`; 0: none);
             mode_polish: poses per scale of its local polish of the best hypothesis
             (:func:`agents.mode_search.polish_pose`; 0: none); polish_estimate: poses per scale
-            of the same polish for the estimate alone, once converged (the belief untouched;
-            0: none).
+            of the same polish for the estimate alone, once the belief has collapsed, warm
+            started from the last polished estimate kept (the belief untouched; 0: none;
+            docs/math.md §5.3b).
         plan_check: after a contact, ``mi`` re-scores its best ``plan_check`` candidates by
             I(Z; K) with the update's own likelihood (:mod:`agents.update_information`; 0:
             off); plan_check_hypotheses: J, its hypotheses (drawn by weight);
@@ -285,7 +286,7 @@ class BeliefAgentConfig(_Settings):
     confidence_metric: str = "add"
     mode_search: int = 400
     mode_polish: int = 0
-    polish_estimate: int = 0
+    polish_estimate: int = 24
     plan_check: int = 24
     plan_check_hypotheses: int = 32
     plan_check_normals: bool = False

@@ -180,3 +180,47 @@ def test_polish_estimate_moves_a_converged_estimate_to_a_more_likely_pose():
     same, kept = agent._polish(pose, 0.5)  # from its own result nothing gains a nat
     np.testing.assert_array_equal(same, pose)
     assert kept == 0.5
+
+
+def test_the_collapse_gate_reads_the_belief_not_the_polished_estimate(monkeypatch):
+    """The mode search's twins-only mode and the polish follow the belief's own estimate's mass;
+    the reported confidence (and ``converged``) that of the polished estimate."""
+    from agents.observation import Touch
+
+    agent = make_agent("mi", MESH, np.random.default_rng(0), n_candidates=20, n_hypotheses=50)
+    agent.reset(PRIOR)
+    seen, polished = [], []
+    monkeypatch.setattr(agent.belief, "update", lambda *args: None)
+    monkeypatch.setattr(agent.searcher, "find", lambda b, rng, twins_only: seen.append(twins_only))
+    monkeypatch.setattr(agent, "_refine", lambda: (np.eye(4), 0.95))
+    monkeypatch.setattr(agent, "_polish", lambda e, c: polished.append(c) or (e, 0.2))
+    touch = Touch(True, np.zeros(3), np.array([0.0, 0.0, 1.0]))
+    for _ in range(3):
+        agent._update(np.array([0.0, 0.0, 0.3, 0.0, 0.0, -1.0]), touch)
+    assert seen == [False, True, True]  # converged from touch 1 on, by the belief's own estimate
+    assert polished == [0.95, 0.95]  # polished once the belief had collapsed the touch before
+    assert agent.confidence == 0.2 and not agent.converged
+
+
+@pytest.mark.slow
+def test_polish_estimate_starts_from_the_last_polished_estimate():
+    """With one pose per scale the series cannot climb far: from the kept polished pose (more
+    likely than every hypothesis) it ends at least as likely as that pose."""
+    rng = np.random.default_rng(3)
+    agent = make_agent("mi", MESH, rng, n_candidates=20, n_hypotheses=60, polish_estimate=1)
+    agent.reset(PRIOR)
+    b = agent.belief
+    truth = np.eye(4)
+    truth[:3, 3] = PRIOR["prior_pose"][:3]
+    i = rng.choice(len(b.surface.points), 10, replace=False)
+    points = b.surface.points[i] + truth[:3, 3]
+    for p, m in zip(points, b.surface.normals[i], strict=True):
+        b.update(np.concatenate([p + 0.15 * m, -m]), True, p, m, rng)
+    agent._points = points
+    best = b.best()
+    assert b.log_posterior(truth[None])[0] > b.log_posterior(best[None])[0] + 1.0
+    agent._polished = truth
+    pose, _ = agent._polish(best, 0.5)
+    lp = b.log_posterior(np.stack([truth, pose]))
+    assert lp[1] >= lp[0] - 1e-9  # started from the kept pose, never below it
+    np.testing.assert_array_equal(agent._polished, pose)  # kept for the next touch
