@@ -280,9 +280,10 @@ class BeliefAgent(Configured, BaseAgent):
             return estimate, confidence
         b = self.belief
         starts = [b.best()] + ([] if self._polished is None else [self._polished])
-        start = starts[int(np.argmax(b.log_posterior(np.stack(starts))))]
-        reference = b.log_posterior(estimate[None])[0]
-        pose, lp = polish_pose(b, start, self.rng, self.config.polish_estimate)
+        lps = b.log_posterior(np.stack([estimate, *starts]))  # one call: each scores every touch
+        k = int(np.argmax(lps[1:]))
+        pose, lp = polish_pose(b, starts[k], self.rng, self.config.polish_estimate, lps[1 + k])
+        reference = lps[0]
         self._polished = pose if lp > reference + POLISH_GAIN else None
         if self._polished is None:
             return estimate, confidence

@@ -135,16 +135,21 @@ POLISH_GAIN = 1.0
 """Nats by which a polished pose must beat what it would replace (the default ``polish_gain``)."""
 
 
-def polish_pose(belief, start: np.ndarray, rng: np.random.Generator, n: int):
+def polish_pose(
+    belief, start: np.ndarray, rng: np.random.Generator, n: int, start_lp: float | None = None
+):
     """The pose (4, 4) of highest log posterior that a local scaling series from ``start``
     (4, 4) finds, and that log posterior: per scale σ_t = s × :data:`POLISH_SCALES` (m, s the
     sensor's std) and σ_r = σ_t / ρ (rad, ρ the RMS distance of the surface samples from their
     centroid: a turn that moves the surface by about σ_t), n poses start ⊕ N(0, diag(σ_t², σ_r²))
     in the body frame (projected onto the table on the ``table`` task), the best kept when it
-    beats the current one."""
+    beats the current one. ``start_lp``: the start's log posterior, when the caller has it (each
+    call re-scores every touch)."""
     pts = belief.surface.points
     rho = float(np.sqrt(np.mean(np.sum((pts - pts.mean(axis=0)) ** 2, axis=1))))  # ρ, m
-    current, best = start, float(belief.log_posterior(start[None])[0])
+    if start_lp is None:
+        start_lp = float(belief.log_posterior(start[None])[0])
+    current, best = start, float(start_lp)
     for scale in POLISH_SCALES:
         sigma_t = scale * belief.sensor.std  # σ_t, m
         offsets = np.hstack(
