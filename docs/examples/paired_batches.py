@@ -30,9 +30,8 @@ from scipy.stats import binomtest
 
 from agents.harness.cli import Parser
 from agents.harness.comparison import paired_test, touches_to_stay
-from agents.harness.results import load_results, success_column
+from agents.harness.results import SUCCESS_ADI_M, load_results, success_column
 
-THRESHOLD_M = 0.01
 VIEW_ONLY = ("max_episode_steps", "render_mode", "width", "height", "camera")
 """``env_kwargs`` that do not change an episode's touches (the length is checked by ``--touch``)."""
 
@@ -49,28 +48,26 @@ def batches(folder: Path) -> dict[str, Path]:
     return found
 
 
-def episode_settings(batch: Path) -> dict:
-    """What fixes a batch's episodes besides its seeds: the task, the env's settings (less
-    :data:`VIEW_ONLY`) and the object's mesh hash, from its ``config.json``."""
-    config = json.loads((batch / "config.json").read_text())
+def episode_settings(config: dict) -> dict:
+    """What fixes a batch's episodes besides its seeds, from its ``config.json`` (``config``):
+    the task, the env's settings (less :data:`VIEW_ONLY`) and the object's mesh hash."""
     env = {k: v for k, v in config.get("env_kwargs", {}).items() if k not in VIEW_ONLY}
     return {"task": config.get("task"), "env": env, "object": config.get("object_sha256")}
 
 
-def _runs(batch: Path, criterion: str, touch: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(R,) seeds, (R,) success at ``touch`` and (R,) touches to stay (T + 1 = never)."""
+def _runs(batch: Path, criterion: str, touch: int):
+    """(R,) seeds, (R,) success at ``touch``, (R,) touches to stay (T + 1 = never) and
+    :func:`episode_settings`."""
+    config = json.loads((batch / "config.json").read_text())
     res = load_results(batch / "results.csv")
     if criterion not in res.criteria:
         raise ValueError(f"{batch}: no criterion {criterion!r} (it has {res.criteria})")
-    metric = json.loads((batch / "config.json").read_text()).get("success_metric", "add")
-    column = success_column(metric)
-    err = res.data[criterion][column]
-    k = np.searchsorted(res.touches, touch)
-    if k >= len(res.touches) or res.touches[k] != touch:
-        raise ValueError(f"{batch}: touch {touch} not in 1..{res.touches[-1]}")
-    stay = touches_to_stay(err[:, : k + 1], res.touches[: k + 1], THRESHOLD_M)
-    stay = np.where(np.isfinite(stay), stay, touch + 1)  # never: T + 1
-    return res.seeds[criterion], err[:, k] < THRESHOLD_M, stay
+    column = success_column(config.get("success_metric", "add"))
+    last = res.at(criterion, column, touch)  # ValueError: no such touch
+    upto = res.touches <= touch
+    stay = touches_to_stay(res.data[criterion][column][:, upto], res.touches[upto], SUCCESS_ADI_M)
+    stay = np.where(np.isfinite(stay), stay, touch + 1)  # never: T + 1, as the summaries count
+    return res.seeds[criterion], last < SUCCESS_ADI_M, stay, episode_settings(config)
 
 
 def compare(old: Path, new: Path, criterion: str = "mi", touch: int = 15) -> dict:
@@ -84,13 +81,12 @@ def compare(old: Path, new: Path, criterion: str = "mi", touch: int = 15) -> dic
         raise ValueError(f"{old} and {new} share no object ({sorted(old_b)} vs {sorted(new_b)})")
     rows, pooled = {}, {"won": 0, "lost": 0, "old": [], "new": []}
     for name in names:
-        seeds_a, ok_a, stay_a = _runs(old_b[name], criterion, touch)
-        seeds_b, ok_b, stay_b = _runs(new_b[name], criterion, touch)
+        seeds_a, ok_a, stay_a, settings_a = _runs(old_b[name], criterion, touch)
+        seeds_b, ok_b, stay_b, settings_b = _runs(new_b[name], criterion, touch)
         if not np.array_equal(seeds_a, seeds_b):
             raise ValueError(f"{name}: the two batches are not the same runs (their seeds differ)")
-        settings = episode_settings(old_b[name]), episode_settings(new_b[name])
-        if settings[0] != settings[1]:
-            differ = sorted(k for k in settings[0] if settings[0][k] != settings[1].get(k))
+        if settings_a != settings_b:
+            differ = sorted(k for k in settings_a if settings_a[k] != settings_b.get(k))
             raise ValueError(f"{name}: the two batches are not the same episodes ({differ} differ)")
         won, lost = int((ok_b & ~ok_a).sum()), int((ok_a & ~ok_b).sum())
         rows[name] = {
