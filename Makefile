@@ -53,7 +53,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -m "not slow" -n auto
 
 fuzz: $(STAMP)
 	$(BIN)/python scripts/fuzz.py --cases 10000 --seed 0
