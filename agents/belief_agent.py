@@ -50,6 +50,7 @@ from agents.geometry import RayCaster, hypothetical_contacts
 from agents.information import touch_information
 from agents.mode_search import POLISH_GAIN, ModeSearch, polish_pose
 from agents.observation import Touch
+from agents.plan_modes import mode_score, plan_modes
 from agents.resampling import systematic
 from agents.samples import even_samples
 from agents.table_prior import TablePrior, ray_sampler
@@ -58,6 +59,10 @@ from agents.update_information import update_information
 from tiqf import TIQF
 
 CHOICES = ("mi", "random")
+
+
+MODE_POINTS_STRIDE = 25
+"""Every 25th of the belief's 5000 surface samples: the points of the planning modes' ADD."""
 
 
 class BeliefAgent(Configured, BaseAgent):
@@ -231,7 +236,25 @@ class BeliefAgent(Configured, BaseAgent):
         if self.config.search == "hit" and not b.contact.any():
             return w @ hit  # P(contact) (C,): until the object is found, find it
         cos_ray = np.where(hit, cos_inc, 0.0).sum(axis=0) / np.maximum(hit.sum(axis=0), 1)
-        return touch_information(travel * cos_ray, w, self.config.plan_sigma * self.sensor.std)
+        along, sigma = travel * cos_ray, self.config.plan_sigma * self.sensor.std
+        full = touch_information(along, w, sigma)
+        if not b.contact.any():
+            return full
+        return mode_score(  # I(Z; C) + β I(Z; K | C) (agents.plan_modes)
+            full,
+            self._modes(poses),
+            w,
+            lambda i: touch_information(along[i], w[i], sigma),
+            self.config.plan_within,
+        )
+
+    def _modes(self, poses: np.ndarray) -> np.ndarray | None:
+        """(P,) the modes of planning poses (P, 4, 4) (:func:`agents.plan_modes.plan_modes`),
+        None when ``plan_within`` = 1 (not needed)."""
+        if self.config.plan_within == 1.0:
+            return None
+        points = self.belief.surface.points[::MODE_POINTS_STRIDE]
+        return plan_modes(poses, points, self.config.plan_mode_radius)
 
     def _checked(self, rays: np.ndarray, scores: np.ndarray) -> np.ndarray:
         """(C,) scores: the best ``plan_check`` of ``scores`` (C,) by I(Z; K) re-scored by the
@@ -246,9 +269,13 @@ class BeliefAgent(Configured, BaseAgent):
         poses, w = b.poses[pick], np.full(J, 1.0 / J)
         normals = self.config.plan_check_normals
         grid = None if normals else distance_grid(b.surface)  # built once per process
-        out[top] = update_information(
-            self.caster, b.surface, self.sensor, rays[top], poses, w, normals=normals, grid=grid
-        )
+
+        def information(i: np.ndarray) -> np.ndarray:  # I_L over the poses i
+            args = (self.caster, b.surface, self.sensor, rays[top], poses[i], w[i])
+            return update_information(*args, normals=normals, grid=grid)
+
+        full = information(np.arange(J))
+        out[top] = mode_score(full, self._modes(poses), w, information, self.config.plan_within)
         return out
 
     def _update(self, ray: np.ndarray, touch: Touch) -> bool:

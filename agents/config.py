@@ -236,6 +236,10 @@ class BeliefAgentConfig(_Settings):
         estimate_by: how the estimate is chosen between that pose and TIQF's refinement of it:
             ``"mass"`` (the belief's mass within ``confidence_radius``) or ``"likelihood"``.
         plan_sigma: factor on the sensor's noise in the planning outcome bins.
+        plan_within: β, the weight of the information *within* a mode of the planning
+            hypotheses against the information between modes once the object is touched
+            (:mod:`agents.plan_modes`: I(Z; C) + β I(Z; K | C); 1: I(Z; K) as it is);
+            plan_mode_radius: the modes' ADD radius (m).
         hit_offset: sideways check of the candidate pool (m).
         aim: where the candidates aim: ``"belief"`` (its hypotheses) or ``"estimate"``.
         surface_share: with ``aim="belief"``, the share of candidates aimed at a surface
@@ -274,6 +278,8 @@ class BeliefAgentConfig(_Settings):
     estimator: str = "mean"
     estimate_by: str = "mass"
     plan_sigma: float = 1.0
+    plan_within: float = 1.0
+    plan_mode_radius: float = 0.02
     hit_offset: float = 0.01
     aim: str = "belief"
     surface_share: float = 0.5
@@ -309,12 +315,13 @@ class BeliefAgentConfig(_Settings):
             },
         )
         self._check_task()
-        check_reals(self, ("plan_sigma",), strict=True)
+        check_reals(self, ("plan_sigma", "plan_mode_radius"), strict=True)
+        check_reals(self, ("plan_within",), strict=False)
         check_reals(self, ("hit_offset",), strict=False)
         check_reals(self, ("confidence_radius",), strict=True)
         check_reals(self, ("normal_outlier", "converged_at"), strict=False)
         check_reals(self, ("surface_share",), strict=False)
-        for name in ("normal_outlier", "converged_at", "surface_share"):
+        for name in ("normal_outlier", "converged_at", "surface_share", "plan_within"):
             value = getattr(self, name)
             if value > 1.0:
                 raise bad_value(name, value, "in [0, 1]")
