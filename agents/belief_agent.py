@@ -62,7 +62,8 @@ CHOICES = ("mi", "random")
 
 
 MODE_POINTS_STRIDE = 25
-"""Every 25th of the belief's 5000 surface samples: the points of the planning modes' ADD."""
+"""Every 25th of the belief's surface samples (5000 by default): the points of the planning
+modes' ADD."""
 
 
 class BeliefAgent(Configured, BaseAgent):
