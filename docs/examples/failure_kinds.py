@@ -35,7 +35,6 @@ it), ``a``/``E`` touches the evidence's (the planner's or the touch model's).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from pathlib import Path
@@ -44,6 +43,7 @@ import numpy as np
 
 from agents.belief_moves import offsets_to_poses
 from agents.harness.cli import Parser
+from agents.harness.results import SUCCESS_ADI_M, load_results, success_column
 from agents.harness.rollout import EpisodeRunner, EpisodeSpec, RolloutSettings
 from agents.mode_search import refine_poses
 from tiqf.metrics import add
@@ -112,38 +112,34 @@ class _Touches:
         if self.touches is not None and touch not in self.touches:
             return
         error = float(row[self.metric])
-        if error < 0.01:
+        if error < SUCCESS_ADI_M:
             self.out[touch] = {"error_m": error, "kind": "solved"}
             return
         self.out[touch] = weigh(agent, self.truth, error, self.near, self.n, self.wide)
 
 
 def _batch(batch: str | Path, criterion: str):
-    """(settings, metric column, run seeds, the last touch's rows of ``criterion``)."""
+    """(settings, metric column, run seeds, {run: error (m) at the last touch} of
+    ``criterion``) of the batch directory ``batch``."""
     batch = Path(batch)
     config = json.loads((batch / "config.json").read_text())
     settings = RolloutSettings(**config["settings"])
-    with open(batch / "results.csv", newline="") as f:
-        last = [
-            r
-            for r in csv.DictReader(f)
-            if r["criterion"] == criterion and int(r["touch"]) == settings.touches
-        ]
-    if not last:
+    metric = success_column(config["success_metric"])
+    results = load_results(batch / "results.csv")
+    if criterion not in results.data:
         raise ValueError(f"no rows of criterion {criterion!r} in {batch}/results.csv")
-    return settings, config["success_metric"] + "_m", config["run_seeds"], last
+    last = results.at(criterion, metric, settings.touches)  # (R,), NaN: a run not finished
+    errors = {int(r): float(e) for r, e in zip(results.runs, last, strict=True) if np.isfinite(e)}
+    return settings, metric, config["run_seeds"], errors
 
 
 def classify(batch: str | Path, criterion: str = "mi", near: float = 0.005, n: int = 300):
     """One dict per failed run of ``criterion`` in the batch directory ``batch`` (its
     ``config.json`` and ``results.csv``): ``run`` and :func:`weigh`'s keys at the last touch
     (module docstring)."""
-    settings, metric, seeds, last = _batch(batch, criterion)
+    settings, metric, seeds, errors = _batch(batch, criterion)
     runner, out = EpisodeRunner(settings), []
-    for r in sorted(last, key=lambda r: int(r["run"])):
-        if float(r[metric]) < 0.01:
-            continue
-        run = int(r["run"])
+    for run in sorted(run for run, error in errors.items() if error >= SUCCESS_ADI_M):
         hooks = _Touches({settings.touches}, metric, near, n, WIDE)
         runner.run(EpisodeSpec(criterion=criterion, run=run, seed=seeds[run]), hooks)
         out.append({"run": run} | hooks.out[settings.touches])
@@ -156,9 +152,9 @@ def timeline(
     """Every touch of the runs ``runs`` (None: all) of ``criterion`` in ``batch``, replayed:
     {run: one dict per touch, :func:`weigh`'s keys, or ``kind`` "solved" and ``error_m``
     below 1 cm} (module docstring, ``--every-touch``)."""
-    settings, metric, seeds, last = _batch(batch, criterion)
-    chosen = sorted(int(r["run"]) for r in last) if runs is None else list(runs)
-    unknown = sorted(set(chosen) - {int(r["run"]) for r in last})
+    settings, metric, seeds, errors = _batch(batch, criterion)
+    chosen = sorted(errors) if runs is None else list(runs)
+    unknown = sorted(set(chosen) - set(errors))
     if unknown:
         raise ValueError(f"runs {unknown} are not in {batch}/results.csv")
     runner, out = EpisodeRunner(settings), {}
