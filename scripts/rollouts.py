@@ -8,7 +8,9 @@ Writes DIR/results.csv, DIR/config.json, DIR/summary.md, DIR/plots/*.png and DIR
 agents/harness/batch.py) and prints the summary. A DIR that is not empty is refused unless --resume
 (finish the missing episodes of the same configuration, keeping the finished ones) or
 --overwrite (delete the previous batch's outputs first). Ctrl-C keeps the finished episodes and
-writes their summary; --resume finishes the batch later.
+writes their summary; --resume finishes the batch later. --report-only runs nothing and writes
+the summaries and plots of a finished batch again from its results.csv and config.json (a report
+whose format is newer than the batch).
 """
 
 from __future__ import annotations
@@ -51,7 +53,8 @@ from agents.harness.batch import (  # noqa: E402
     prepare_batch,
 )
 from agents.harness.cli import Parser  # noqa: E402
-from agents.harness.objects_batch import execute_objects, prepare_objects  # noqa: E402
+from agents.harness.objects_batch import execute_objects, folder_names, prepare_objects  # noqa: E402
+from agents.harness.rereport import rewrite_objects, rewrite_report  # noqa: E402
 from agents.harness.rollout import ENV_IDS, RolloutSettings  # noqa: E402
 from agents.presets import PRESETS  # noqa: E402
 from envs.tasks import DEFAULT_TASK, TASKS  # noqa: E402
@@ -97,6 +100,12 @@ def _parser() -> Parser:
     )
     again.add_argument(
         "--overwrite", action="store_true", help="delete the outputs of the batch in --out first"
+    )
+    again.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: write the summaries and plots of the finished batch in --out again "
+        "from its results.csv and config.json (--object names a several-object run's objects)",
     )
     p.add_argument("--videos", type=int, default=1, help="videos per criterion (runs 0..K-1)")
     p.add_argument(
@@ -251,9 +260,24 @@ def _run(plan, n: int, done: list[int]) -> list:
         return [execute_batch(plan, progress=progress)]
 
 
+def _report_only(args: argparse.Namespace) -> None:
+    """--report-only: the reports of the finished batch in --out, written again."""
+    objects = expand_object_sets(_names(args.object))
+    if len(objects) == 1:
+        rewrite_report(args.out)
+    else:
+        rewrite_objects(args.out, folder_names(objects))
+    print((args.out / "summary.md").read_text())
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = _parser()
     args = parser.parse_args(argv)
+    if args.report_only:
+        try:
+            return _report_only(args)
+        except ValueError as err:
+            parser.error(str(err))
     try:
         plan = _plan(args)
     except (ValueError, ImportError) as err:

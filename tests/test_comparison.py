@@ -8,10 +8,10 @@ import pytest
 from agents.harness.comparison import (
     answer_table,
     median_touches,
-    objects_markdown,
     paired_test,
     touches_to_stay,
 )
+from agents.harness.objects_summary import objects_markdown
 from agents.harness.results import LABELS, Results
 from agents.harness.tables import stats_table
 
@@ -60,7 +60,7 @@ def test_answer_table_reports_means_success_and_the_tests():
     assert "100 %" in text  # mi's ADI at touch 6 is far below 1 cm in every run
     assert "never" in text  # random's doubled errors stay above 1 cm in some runs
     several = objects_markdown({"bunny": res, "block": res}, LABELS, {"bunny": "adi"})
-    assert several.count("## ") == 2
+    assert several.count("## ") == 3 and "## All objects pooled" in several
     assert "## block (10 paired runs x 6 touches; success metric ADD)" in several
     assert "## bunny (10 paired runs x 6 touches; success metric ADI)" in several
     with pytest.raises(ValueError, match="mug"):

@@ -79,7 +79,7 @@ def test_moved_section_counts_runs_medians_and_success(tmp_path):
 
 
 def test_objects_summary_puts_the_moved_section_after_its_object(tmp_path):
-    from agents.harness.comparison import objects_markdown
+    from agents.harness.objects_summary import objects_markdown
     from agents.harness.results import LABELS
 
     moved = {"mi": np.full((4, 5), 0.002), "random": np.zeros((4, 5))}

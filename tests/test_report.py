@@ -156,7 +156,7 @@ def test_success_is_measured_by_the_named_metric(tmp_path):
     assert "Task `standard`: prior_translation_range = 0.05, tip_radius = 0.004." in first
     assert "ADD < 1 cm" in first
     answer = text.split("## Does choosing touches pay off?")[1].split("## ADD")[0]
-    assert "| success@15 (ADD < 1 cm) |" in answer and "touches to ADD < 1 cm" in answer
+    assert "| success@15 (ADD < 1 cm) [95 % CI] |" in answer and "touches to ADD < 1 cm" in answer
     assert "| MI (belief) | 6 | 31.0 / > 30 (6 never) |" in answer  # ADD 20 mm: never below
     stats = text.split("## Success, touches needed")[1]
     assert "success@15 (ADI < 1 cm, the seed's metric)" in stats

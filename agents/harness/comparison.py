@@ -11,8 +11,9 @@ over the paired runs:
   only tells that it needs more than T touches. The means count such a run as T + 1 (a lower
   bound of the true mean, stated in the table); the median is printed "> T" when at least half
   of the runs never got there (:func:`median_touches`), since it is then one of the unknown counts;
-* success@15 (M < 1 cm at touch 15, over the runs that reached touch 15) and the median [IQR]
-  of M at touch 15, mm;
+* success@15 (M < 1 cm at touch 15, over the runs that reached touch 15) with its 95 % Wilson
+  score interval (:func:`success_interval`: how far another draw of as many runs could land),
+  and the median [IQR] of M at touch 15, mm;
 * paired tests (same true pose, prior and noise in run r of every agent): the Wilcoxon
   signed-rank test of M at touch 10 and of the touches-to-stay between ``mi`` and each
   baseline present (:data:`BASELINES`), two-sided, with the median of the paired differences.
@@ -20,13 +21,14 @@ over the paired runs:
 The ``prior`` agent touches nothing: its estimate is the prior pose throughout, so every other
 row's lead over it is what touching adds.
 
-:func:`objects_markdown` puts the answer tables of several objects (one batch each) side by side.
+:func:`agents.harness.objects_summary.objects_markdown` puts the answer tables of several objects
+(one batch each) side by side, and pools them.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import wilcoxon
+from scipy.stats import binomtest, wilcoxon
 
 from agents.harness.results import (
     METRIC_NAMES,
@@ -92,13 +94,32 @@ def fmt_touches(x: np.ndarray, cap: int) -> str:
     return f"{censored_mean(x, cap):.1f} / {median_touches(x, cap)}{tail}"
 
 
+def success_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval (fractions) of a success rate: ``k`` successes in ``n``
+    independent runs, at confidence ``level``; (NaN, NaN) when ``n`` = 0. It stays inside [0, 1]
+    and is not empty at k = 0 or k = n (30 of 30 runs: [0.886, 1])."""
+    if n == 0:
+        return float("nan"), float("nan")
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def success_cell(k: int, n: int) -> str:
+    """ "57 % [39–73]": the success rate ``k`` / ``n`` and its 95 % Wilson interval, in percent;
+    "–" when ``n`` = 0."""
+    if n == 0:
+        return "–"
+    lo, hi = success_interval(k, n)
+    return f"{100 * k / n:.0f} % [{100 * lo:.0f}–{100 * hi:.0f}]"
+
+
 def agent_stats(res: Results, criterion: str, success_metric: str = "add") -> dict:
     """Per-run arrays and summary numbers of one agent by ``success_metric`` ("add"/"adi").
 
     Returns a dict: ``first``, ``stay`` (R,) touch counts (inf: never), ``err_answer``,
     ``err_test`` (R,) the metric (m) at touches 15 and 10 (or the last), ``success`` fraction of
-    the runs finished at touch 15 with the metric < 1 cm, ``mean_first``, ``mean_stay`` censored
-    means (never = T + 1).
+    the runs finished at touch 15 with the metric < 1 cm, ``successes`` and ``finished`` those two
+    counts, ``mean_first``, ``mean_stay`` censored means (never = T + 1).
     """
     col = success_column(success_metric)
     t_end = int(res.touches[-1])
@@ -113,6 +134,8 @@ def agent_stats(res: Results, criterion: str, success_metric: str = "add") -> di
         "err_answer": at,
         "err_test": res.at(criterion, col, min(TEST_TOUCH, t_end)),
         "success": float(np.mean(at[done] < SUCCESS_ADI_M)) if done.any() else float("nan"),
+        "successes": int(np.sum(at[done] < SUCCESS_ADI_M)),
+        "finished": int(done.sum()),
         "mean_first": censored_mean(first, t_end),
         "mean_stay": censored_mean(stay, t_end),
     }
@@ -127,10 +150,6 @@ def paired_test(a: np.ndarray, b: np.ndarray) -> tuple[float, float, int]:
     if np.count_nonzero(d) < 6:
         return (float(np.median(d)) if d.size else float("nan")), float("nan"), int(ok.sum())
     return float(np.median(d)), float(wilcoxon(a[ok], b[ok]).pvalue), int(ok.sum())
-
-
-def _pct(x: float) -> str:
-    return "–" if not np.isfinite(x) else f"{100 * x:.0f} %"
 
 
 def _mm_iqr(x: np.ndarray) -> str:
@@ -151,20 +170,22 @@ def answer_table(res: Results, labels: dict[str, str], success_metric: str = "ad
     stats = {c: agent_stats(res, c, success_metric) for c in res.criteria}
     lines = [
         f"| agent | runs | touches to {m} < 1 cm, first: mean / median | stays below: mean / "
-        f"median | success@{t_ans} ({m} < 1 cm) | {m}@{t_ans} median [IQR], mm |",
+        f"median | success@{t_ans} ({m} < 1 cm) [95 % CI] | {m}@{t_ans} median [IQR], mm |",
         "|---|---|---|---|---|---|",
     ]
     for c, s in stats.items():
         lines.append(
             f"| {labels.get(c, c)} | {len(s['first'])} | {fmt_touches(s['first'], t_end)} | "
-            f"{fmt_touches(s['stay'], t_end)} | {_pct(s['success'])} | "
+            f"{fmt_touches(s['stay'], t_end)} | {success_cell(s['successes'], s['finished'])} | "
             f"{_mm_iqr(s['err_answer'])} |"
         )
     lines += [
         "",
         f"A run that never gets below 1 cm counts as {t_end + 1} touches in the means (so a mean "
         f'is a lower bound); a median reads "> {t_end}" when at least half of the runs never got '
-        f"there within {t_end} touches.",
+        f"there within {t_end} touches. The bracket after a success rate is its 95 % Wilson "
+        "score interval over the runs: the spread from the draw of runs alone (at 30 runs, 90 % "
+        "reads [74–97]).",
     ]
     if "prior" in stats:
         lines += [
@@ -196,48 +217,12 @@ def _test_lines(stats: dict, labels: dict[str, str], t_test: int, t_end: int, m:
         stay_b = np.where(np.isfinite(stats[b]["stay"]), stats[b]["stay"], t_end + 1)
         d_st, p_st, _ = paired_test(stay_a, stay_b)
         lines.append(
-            f"| {labels.get(b, b)} | {1e3 * d_err:+.1f} | {_p(p_err)} | {d_st:+.1f} | {_p(p_st)} "
-            f"| {n} |"
+            f"| {labels.get(b, b)} | {1e3 * d_err:+.1f} | {format_p(p_err)} | {d_st:+.1f} | "
+            f"{format_p(p_st)} | {n} |"
         )
     return lines
 
 
-def _p(p: float) -> str:
+def format_p(p: float) -> str:
+    """A p-value as text: "1.9e-09" below 0.001, else "0.024"; "–" if not finite."""
     return "–" if not np.isfinite(p) else (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}")
-
-
-def objects_markdown(
-    results: dict[str, Results],
-    labels: dict[str, str],
-    metrics: dict[str, str] | None = None,
-    extra: dict[str, list[str]] | None = None,
-) -> str:
-    """Markdown of the answer table of each object, each by its own success metric.
-
-    Args:
-        results: an object's name -> its :class:`agents.harness.results.Results` (one batch
-            each, the same seeds).
-        labels: agent name -> table label.
-        metrics: an object's name -> its success metric ("add" or "adi", from the object's
-            symmetry); an object left out is measured by "add". A name not in ``results`` or an
-            unknown metric raises ValueError.
-        extra: an object's name -> markdown lines put after its table (e.g. a free object's
-            :func:`agents.harness.moved.moved_lines`); none for an object left out.
-    """
-    metrics, extra = dict(metrics or {}), dict(extra or {})
-    unknown = sorted(set(metrics) - set(results))
-    if unknown:
-        raise ValueError(f"metrics names objects {unknown} not in results {sorted(results)}")
-    out = ["# Active touches on several objects", ""]
-    for name, res in results.items():
-        metric = metrics.get(name, "add")
-        success_column(metric)
-        n = len(res.runs)
-        out += [
-            f"## {name} ({n} paired runs x {int(res.touches[-1])} touches; success metric "
-            f"{METRIC_NAMES[metric]})",
-            "",
-        ]
-        out += answer_table(res, labels, metric) + [""]
-        out += extra.get(name, [])
-    return "\n".join(out)

@@ -41,15 +41,22 @@ class ObjectsPlan:
             self.lock.release()
 
 
+def folder_names(objects: list[str]) -> list[str]:
+    """The folder of each object under a several-object run: a mesh path's stem, a YCB object's
+    name, a bundled object's own name; ValueError if none or two share a folder."""
+    names = [Path(o).stem if ("/" in o or "." in o) else o.split(":")[-1] for o in objects]
+    if not objects or len(set(names)) != len(names):
+        raise ValueError(f"objects must be distinct names or paths, got {objects}")
+    return names
+
+
 def prepare_objects(
     config: BatchConfig, objects: list[str], out_dir: str | Path, existing: str = "refuse"
 ) -> ObjectsPlan:
     """:func:`prepare_batch` for each object, into ``out_dir/<name>/``; ``existing`` applies to
     ``out_dir`` (refuse it if not empty) and to each object folder (resume, overwrite)."""
     rd.check_existing(existing)
-    names = [Path(o).stem if ("/" in o or "." in o) else o.split(":")[-1] for o in objects]
-    if not objects or len(set(names)) != len(names):
-        raise ValueError(f"objects must be distinct names or paths, got {objects}")
+    names = folder_names(objects)
     out = Path(out_dir).resolve()
     rd.check_writable(out)
     configs = [replace(config, settings=replace(config.settings, object=o)) for o in objects]
@@ -69,8 +76,8 @@ def execute_objects(
     plan: ObjectsPlan, progress: Callable[[int, int, Job], None] | None = None
 ) -> list[BatchResult]:
     """Run an :func:`prepare_objects` plan, then write ``out/summary.md`` (every object's answer
-    table, :func:`agents.harness.comparison.objects_markdown`). Overwrite also removes the batch
-    folders of objects no longer run."""
+    table and the objects pooled, :func:`agents.harness.objects_summary.objects_markdown`).
+    Overwrite also removes the batch folders of objects no longer run."""
     try:
         return _execute(plan, progress)
     finally:
@@ -78,9 +85,8 @@ def execute_objects(
 
 
 def _execute(plan: ObjectsPlan, progress) -> list[BatchResult]:
-    from agents.harness.comparison import objects_markdown
-    from agents.harness.moved import moved_lines
-    from agents.harness.results import LABELS, load_results
+    from agents.harness.objects_summary import write_objects_summary
+    from agents.harness.results import load_results
 
     if plan.existing == "overwrite":
         rd.remove_outputs(plan.out)
@@ -90,8 +96,7 @@ def _execute(plan: ObjectsPlan, progress) -> list[BatchResult]:
     results = [execute_batch(p, progress) for p in plan.plans]
     tables = {n: load_results(r.csv_path) for n, r in zip(plan.names, results, strict=True)}
     metrics = {n: p.cfg["success_metric"] for n, p in zip(plan.names, plan.plans, strict=True)}
-    moved = {n: moved_lines(tables[n], metrics[n]) for n in plan.names}  # a free object's
-    rd.write_text_atomic(plan.out / "summary.md", objects_markdown(tables, LABELS, metrics, moved))
+    write_objects_summary(plan.out, tables, metrics)
     return results
 
 
@@ -103,8 +108,9 @@ def run_objects(
     existing: str = "refuse",
 ) -> list[BatchResult]:
     """:func:`run_batch` of ``config`` once per object (the same seeds), into ``out_dir/<name>/``,
-    then ``out_dir/summary.md``: the answer table of every object
-    (:func:`agents.harness.comparison.objects_markdown`). Every object is checked before any runs.
+    then ``out_dir/summary.md``: the answer table of every object and the objects pooled
+    (:func:`agents.harness.objects_summary.objects_markdown`). Every object is checked before any
+    runs.
 
     Args:
         config: the batch; its ``settings.object`` is replaced by each of ``objects``.
