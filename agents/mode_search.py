@@ -221,6 +221,26 @@ class ModeSearch:
         contact = belief.contact
         if int(contact.sum()) < self.min_contacts:
             return None
+        starts = self.starts(belief, rng, twins_only)
+        if len(starts) == 0:
+            return None
+        points = belief.points[contact]
+        refined = belief.project(refine_poses(starts, points, belief.surface, self.iterations))
+        lp_refined = belief.log_posterior(refined)
+        best = float(np.max(belief.log_lik))
+        for k in np.argsort(lp_refined)[::-1]:
+            if not lp_refined[k] > best - self.margin:
+                break
+            if belief.confidence(refined[k]) < self.represented:
+                return refined[k]
+        return self._polished(belief, best, rng) if twins_only else None
+
+    def starts(self, belief, rng: np.random.Generator, twins_only: bool = False) -> np.ndarray:
+        """(S, 4, 4) the poses :meth:`find` refines: the ``n_refine`` most likely of
+        ``n_proposals`` point-pair proposals (none with ``twins_only`` or without a measured
+        normal), then the near-symmetric twins of the belief's best hypothesis (if it has
+        any)."""
+        contact = belief.contact
         points, normals = belief.points[contact], belief.normals[contact]
         usable = np.linalg.norm(normals, axis=1) > 0.5  # measured normals (zero: none)
         starts = np.empty((0, 4, 4))
@@ -235,17 +255,7 @@ class ModeSearch:
             centre, F = belief.flips
             twins = flip_poses(np.repeat(belief.best()[None], len(F), axis=0), centre, F)
             starts = np.concatenate([starts, twins])
-        if len(starts) == 0:
-            return None
-        refined = belief.project(refine_poses(starts, points, belief.surface, self.iterations))
-        lp_refined = belief.log_posterior(refined)
-        best = float(np.max(belief.log_lik))
-        for k in np.argsort(lp_refined)[::-1]:
-            if not lp_refined[k] > best - self.margin:
-                break
-            if belief.confidence(refined[k]) < self.represented:
-                return refined[k]
-        return self._polished(belief, best, rng) if twins_only else None
+        return starts
 
     def _polished(self, belief, best: float, rng: np.random.Generator) -> np.ndarray | None:
         """:func:`polish_beyond` the belief's best hypothesis (log posterior ``best``) by

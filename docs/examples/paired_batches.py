@@ -70,11 +70,14 @@ def _runs(batch: Path, criterion: str, touch: int):
     return res.seeds[criterion], last < SUCCESS_ADI_M, stay, episode_settings(config)
 
 
-def compare(old: Path, new: Path, criterion: str = "mi", touch: int = 15) -> dict:
+def compare(
+    old: Path, new: Path, criterion: str = "mi", touch: int = 15, new_criterion: str | None = None
+) -> dict:
     """Per object (the names in both) and pooled: success old / new (fractions), runs won /
     lost, mean touches to stay old / new and the Wilcoxon p; the sign test p when pooled.
-    ValueError when the two batches of an object are not the same runs (seeds, or
-    :func:`episode_settings`), or share no object."""
+    ``new_criterion``: the agent of ``new`` compared with ``criterion`` of ``old`` (default the
+    same; two agents of one batch: ``old`` = ``new``). ValueError when the two batches of an
+    object are not the same runs (seeds, or :func:`episode_settings`), or share no object."""
     old_b, new_b = batches(old), batches(new)
     names = [n for n in old_b if n in new_b]
     if not names:
@@ -82,7 +85,7 @@ def compare(old: Path, new: Path, criterion: str = "mi", touch: int = 15) -> dic
     rows, pooled = {}, {"won": 0, "lost": 0, "old": [], "new": []}
     for name in names:
         seeds_a, ok_a, stay_a, settings_a = _runs(old_b[name], criterion, touch)
-        seeds_b, ok_b, stay_b, settings_b = _runs(new_b[name], criterion, touch)
+        seeds_b, ok_b, stay_b, settings_b = _runs(new_b[name], new_criterion or criterion, touch)
         if not np.array_equal(seeds_a, seeds_b):
             raise ValueError(f"{name}: the two batches are not the same runs (their seeds differ)")
         if settings_a != settings_b:
