@@ -125,7 +125,8 @@ class BeliefAgent(Configured, BaseAgent):
         )
         self.searcher = None
         if cfg.mode_search:
-            self.searcher = ModeSearch(cfg.mode_search, polish=cfg.mode_polish)
+            pairs = cfg.mode_search_pairs
+            self.searcher = ModeSearch(cfg.mode_search, polish=cfg.mode_polish, pair_share=pairs)
         surface = self.belief.surface
         self._surface_aim = (
             SurfaceAim(surface.points, surface.normals) if cfg.surface_share > 0.0 else None

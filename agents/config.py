@@ -258,7 +258,9 @@ class BeliefAgentConfig(_Settings):
             symmetric objects.
         mode_search: point-pair proposals of the global mode search after each touch once
             three contacts are known (:class:`agents.mode_search.ModeSearch`; 0: none);
-            mode_polish: poses per scale of its local polish of the best hypothesis
+            mode_search_pairs: the share of them made from pairs of contacts matched by their
+            point-pair feature (:mod:`agents.pair_features`; 0: every proposal from one
+            contact); mode_polish: poses per scale of its local polish of the best hypothesis
             (:func:`agents.mode_search.polish_pose`; 0: none); polish_estimate: poses per scale
             of the same polish for the estimate alone, once the belief has collapsed, warm
             started from the last polished estimate kept (the belief untouched; 0: none;
@@ -291,6 +293,7 @@ class BeliefAgentConfig(_Settings):
     converged_at: float = 0.9
     confidence_metric: str = "add"
     mode_search: int = 400
+    mode_search_pairs: float = 0.0
     mode_polish: int = 0
     polish_estimate: int = 24
     plan_check: int = 24
@@ -320,8 +323,9 @@ class BeliefAgentConfig(_Settings):
         check_reals(self, ("hit_offset",), strict=False)
         check_reals(self, ("confidence_radius",), strict=True)
         check_reals(self, ("normal_outlier", "converged_at"), strict=False)
-        check_reals(self, ("surface_share",), strict=False)
-        for name in ("normal_outlier", "converged_at", "surface_share", "plan_within"):
+        check_reals(self, ("surface_share", "mode_search_pairs"), strict=False)
+        shares = ("normal_outlier", "converged_at", "surface_share", "plan_within")
+        for name in (*shares, "mode_search_pairs"):
             value = getattr(self, name)
             if value > 1.0:
                 raise bad_value(name, value, "in [0, 1]")

@@ -10,6 +10,9 @@ surface at the measured point, with the surface's normal along the measured norm
 * :func:`point_pair_poses`: S proposals, each one contact (p, m) matched to a surface sample
   (q, u) of the model: R u = m, turned uniformly about m, t = p − R q (the pose that puts q on p
   with matching normals; RANSAC-like, one correspondence, the spin free);
+* optionally (``pair_share``) a share of the proposals from *pairs* of contacts matched to pairs
+  of surface samples with the same point-pair feature (:mod:`agents.pair_features`): a matched
+  pair fixes the turn about the normal that a single contact leaves free;
 * :func:`refine_poses`: point-to-plane ICP of the contacts from each pose, all poses at once
   (batched Kabsch);
 * :class:`ModeSearch`: proposals scored by the belief's log posterior (every touch, misses
@@ -34,6 +37,7 @@ from scipy.spatial.transform import Rotation
 
 from agents.belief_moves import flip_poses, offsets_to_poses
 from agents.checks import check_integers
+from agents.pair_features import pair_feature_poses, pair_table
 
 
 def point_pair_poses(
@@ -186,6 +190,9 @@ class ModeSearch:
         polish: poses per scale of :func:`polish_pose` from the belief's best hypothesis after
             each search of a settled belief (``twins_only``) that finds no other mode (0: none).
         polish_gain: nats by which the polished pose must beat the best hypothesis.
+        pair_share: the share of the ``n_proposals`` made from pairs of contacts
+            (:func:`agents.pair_features.pair_feature_poses`; fewer when fewer pairs match),
+            the rest from single contacts (:func:`point_pair_poses`).
     """
 
     def __init__(
@@ -198,12 +205,15 @@ class ModeSearch:
         min_contacts: int = 3,
         polish: int = 0,
         polish_gain: float = POLISH_GAIN,
+        pair_share: float = 0.0,
     ) -> None:
         for name, value in (("margin", margin), ("polish_gain", polish_gain)):
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be a finite number of nats >= 0, got {value!r}")
-        if not 0.0 <= represented <= 1.0:
-            raise ValueError(f"represented must be in [0, 1], got {represented!r}")
+        for name, value in (("represented", represented), ("pair_share", pair_share)):
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+        self.pair_share = float(pair_share)
         self.n_proposals, self.n_refine, self.iterations = n_proposals, n_refine, iterations
         self.min_contacts, self.polish = min_contacts, polish
         minimum = {"n_proposals": 1, "n_refine": 1, "iterations": 1, "min_contacts": 3, "polish": 0}
@@ -245,9 +255,7 @@ class ModeSearch:
         usable = np.linalg.norm(normals, axis=1) > 0.5  # measured normals (zero: none)
         starts = np.empty((0, 4, 4))
         if usable.any() and not twins_only:
-            props = point_pair_poses(
-                points[usable], normals[usable], belief.surface, self.n_proposals, rng
-            )
+            props = self._proposals(points[usable], normals[usable], belief.surface, rng)
             props = belief.project(props)  # on the table task: onto the table
             lp = belief.log_posterior(props)
             starts = props[np.argsort(lp)[::-1][: self.n_refine]]
@@ -256,6 +264,18 @@ class ModeSearch:
             twins = flip_poses(np.repeat(belief.best()[None], len(F), axis=0), centre, F)
             starts = np.concatenate([starts, twins])
         return starts
+
+    def _proposals(self, points, normals, surface, rng: np.random.Generator) -> np.ndarray:
+        """(n_proposals, 4, 4) proposals from the contacts (c, 3) with measured normals: the
+        ``pair_share`` from contact pairs, the rest from single contacts."""
+        pairs = np.empty((0, 4, 4))
+        if self.pair_share > 0.0:
+            n_pairs = int(round(self.pair_share * self.n_proposals))
+            pairs = pair_feature_poses(points, normals, pair_table(surface), n_pairs, rng)
+        rest = self.n_proposals - len(pairs)
+        if rest == 0:
+            return pairs
+        return np.concatenate([pairs, point_pair_poses(points, normals, surface, rest, rng)])
 
     def _polished(self, belief, best: float, rng: np.random.Generator) -> np.ndarray | None:
         """:func:`polish_beyond` the belief's best hypothesis (log posterior ``best``) by

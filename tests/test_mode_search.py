@@ -10,6 +10,7 @@ from agents.belief import PoseBelief, SensorModel
 from agents.belief_moves import poses_to_offsets
 from agents.geometry import RayCaster
 from agents.mode_search import ModeSearch, point_pair_poses, polish_pose, refine_poses
+from agents.pair_features import pair_table
 from agents.touch_model import Surface
 from envs.objects import resolve_object
 
@@ -171,6 +172,25 @@ def test_the_search_checks_its_settings():
         ModeSearch(min_contacts=2)
     with pytest.raises(ValueError, match="margin"):
         ModeSearch(margin=float("nan"))
+    with pytest.raises(ValueError, match="pair_share"):
+        ModeSearch(pair_share=1.5)
+
+
+def test_pair_proposals_share_the_budget_and_land_on_the_truth(surface):
+    truth = _pose([0.3, -1.0, 2.0], [0.01, 0.02, -0.03])
+    table = pair_table(surface)
+    index = np.array([3, 150, 301, 420, 555])  # contacts on the table's own samples
+    p = table.points[index] @ truth[:3, :3].T + truth[:3, 3]
+    m = table.normals[index] @ truth[:3, :3].T
+    single = ModeSearch(n_proposals=300)._proposals(p, m, surface, np.random.default_rng(0))
+    mixed = ModeSearch(n_proposals=300, pair_share=0.5)._proposals(
+        p, m, surface, np.random.default_rng(0)
+    )
+    assert single.shape == mixed.shape == (300, 4, 4)
+    points = surface.points[::50]
+    best = min(_add(T, truth, points) for T in mixed[:150])  # the pairs' half
+    assert best < 1e-9  # a matched pair of noise-free contacts gives the pose itself
+    assert min(_add(T, truth, points) for T in single) > 1e-3  # one contact leaves a turn free
 
 
 def test_the_icp_helpers_are_the_einsums():
