@@ -30,6 +30,13 @@ BELIEF_AGENTS = ("mi", "mi_random")
 """Agents with a pose-hypothesis belief (:class:`BeliefAgent`): expected-information touches, and
 random touches scored by the same belief and estimator (the control)."""
 
+ANY_ROTATION_PAIR_SHARE = 0.5
+"""The belief agents' ``mode_search_pairs`` on a task whose prior allows any 3-D rotation
+(``prior_rotation_range_deg`` >= 180 about every axis, the object not resting on a table: the
+``global`` task): half of the mode search's proposals from pairs of contacts
+(:mod:`agents.pair_features`). Elsewhere 0: measured, the pairs gained nothing on the ``wide``
+and ``table`` tasks and cost touches on ``standard`` (README, Current limits)."""
+
 AGENT_NAMES = ("prior", *GAIN_CRITERIA, "random", *BELIEF_AGENTS)
 """Every name :func:`make_agent` accepts; ``random`` is :class:`RandomAgent`, ``prior`` the
 baseline that touches nothing (:class:`PriorAgent`)."""
@@ -38,14 +45,18 @@ baseline that touches nothing (:class:`PriorAgent`)."""
 def agent_settings(name: str, task: Task | dict | None = None, preset: str = "default") -> dict:
     """The settings of agent ``name`` that follow from ``task`` (default: the default task)
     besides the task itself (its ``task`` argument, which the configs embed): for the paper
-    agents the ``preset``'s thresholds (:mod:`agents.config`); none for the belief agents (they
-    read the noise, the tip and the prior's support from the task) and for ``prior``."""
+    agents the ``preset``'s thresholds (:mod:`agents.config`); for the belief agents (which read
+    the noise, the tip and the prior's support from the task) ``mode_search_pairs`` =
+    :data:`ANY_ROTATION_PAIR_SHARE` when the prior allows any 3-D rotation, else none; none for
+    ``prior``."""
     task = Task() if task is None else Task.from_info(task)
     if name not in AGENT_NAMES:
         raise ValueError(f"agent name must be one of {AGENT_NAMES}, got {name!r}")
     if name == "prior":
         return {}
     if name in BELIEF_AGENTS:
+        if task.prior_rotation_range_deg >= 180.0 and task.truth_orientation != "stable":
+            return {"mode_search_pairs": ANY_ROTATION_PAIR_SHARE}
         return {}
     return get_preset(preset).touch_agent_kwargs(task)
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers TactilePose-v0)
-from agents import AGENT_NAMES, Task, make_agent
+from agents import AGENT_NAMES, ANY_ROTATION_PAIR_SHARE, Task, agent_settings, make_agent
 from tiqf.quaternion import pose_to_matrix
 
 
@@ -49,6 +49,24 @@ def test_settings_follow_the_task():
     kl = make_agent("kl", mesh, np.random.default_rng(0), task=task, hit_offset=0.0)
     assert kl.config.prior_max_deg == 180.0 and kl.config.noise_std == 0.002
     assert kl.config.hit_offset == 0.0  # a field given overrides the task's
+
+
+def test_the_pair_proposals_follow_a_prior_of_any_3d_rotation():
+    mesh = gymnasium.make("TactilePose-v0").unwrapped.object_mesh
+    rng = np.random.default_rng(0)
+    for rot, share in ((30.0, 0.0), (90.0, 0.0), (180.0, ANY_ROTATION_PAIR_SHARE)):
+        task = Task(prior_translation_range=0.1, prior_rotation_range_deg=rot)
+        for name in ("mi", "mi_random"):
+            agent = make_agent(name, mesh, rng, task=task)
+            assert agent.config.mode_search_pairs == share
+            assert agent.searcher.pair_share == share
+    table = gymnasium.make("TactilePose-v0", task="table").reset(seed=0)[1]["task"]
+    assert Task.from_info(table).prior_rotation_range_deg == 180.0  # any yaw, on the table
+    assert make_agent("mi", mesh, rng, task=table).searcher.pair_share == 0.0
+    task = Task(prior_translation_range=0.1, prior_rotation_range_deg=180.0)
+    off = make_agent("mi", mesh, rng, task=task, mode_search_pairs=0.0)  # a field overrides it
+    assert off.searcher.pair_share == 0.0
+    assert "mode_search_pairs" not in agent_settings("kl", task)  # the paper agents have none
 
 
 def test_prior_agent_touches_nothing_and_answers_the_prior(wide):
