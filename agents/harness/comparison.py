@@ -183,7 +183,7 @@ def answer_table(res: Results, labels: dict[str, str], success_metric: str = "ad
         "",
         f"A run that never gets below 1 cm counts as {t_end + 1} touches in the means (so a mean "
         f'is a lower bound); a median reads "> {t_end}" when at least half of the runs never got '
-        f"there within {t_end} touches. The bracket after a success rate is its 95 % Wilson "
+        f"there within {t_end} touches. The range after each success rate is its 95 % Wilson "
         "score interval over the runs: the spread from the draw of runs alone (at 30 runs, 90 % "
         "reads [74–97]).",
     ]
