@@ -9,7 +9,7 @@ import pytest
 
 from agents.harness.moved import MOVED_BAR_M, moved_lines
 from agents.harness.report import summary_markdown
-from agents.harness.results import MOVED_METRICS, OLD_COLUMNS, load_results
+from agents.harness.results import MOVED_METRICS, OLD_COLUMNS, PRE_ARM_COLUMNS, load_results
 from agents.harness.rollout import CSV_COLUMNS, EpisodeRunner, EpisodeSpec, RolloutSettings
 
 DIAMETER = 0.2  # m
@@ -42,9 +42,11 @@ def _write(path, columns, moved=None, runs=4, touches=5):
                     w.writerow({k: v for k, v in row.items() if k in columns})
 
 
-def test_old_files_without_the_columns_load_with_zeros(tmp_path):
+@pytest.mark.parametrize("header", ["old", "pre-arm"])
+def test_old_files_without_the_columns_load_with_zeros(tmp_path, header):
     assert set(CSV_COLUMNS) - set(OLD_COLUMNS) == set(MOVED_METRICS)
-    _write(tmp_path / "results.csv", OLD_COLUMNS)
+    assert set(OLD_COLUMNS) - set(PRE_ARM_COLUMNS) == {"reachable", "arm_contact"}
+    _write(tmp_path / "results.csv", OLD_COLUMNS if header == "old" else PRE_ARM_COLUMNS)
     res = load_results(tmp_path / "results.csv")
     for m in MOVED_METRICS:
         assert np.all(res.data["mi"][m] == 0.0) and res.data["mi"][m].shape == (4, 5)

@@ -73,6 +73,9 @@ written before the columns existed (:data:`OLD_COLUMNS`), whose object was fixed
 cells are empty."""
 OLD_COLUMNS = tuple(c for c in CSV_COLUMNS if c not in MOVED_METRICS)
 """The header of ``results.csv`` before :data:`MOVED_METRICS` (still loaded)."""
+PRE_ARM_COLUMNS = tuple(c for c in OLD_COLUMNS if c not in ("reachable", "arm_contact"))
+"""The header before the arm's ``reachable`` and ``arm_contact`` columns too (still loaded; the
+report does not read those two)."""
 
 
 @dataclass
@@ -105,11 +108,12 @@ class Results:
 
 def load_results(csv_path: str | Path) -> Results:
     """Read ``results.csv`` into :class:`Results`; ValueError on a wrong header or no rows (the
-    header :data:`OLD_COLUMNS` loads with 0 for :data:`MOVED_METRICS`)."""
+    headers :data:`OLD_COLUMNS` and :data:`PRE_ARM_COLUMNS` load with 0 for
+    :data:`MOVED_METRICS`)."""
     path = Path(csv_path)
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
-        if tuple(reader.fieldnames or ()) not in (CSV_COLUMNS, OLD_COLUMNS):
+        if tuple(reader.fieldnames or ()) not in (CSV_COLUMNS, OLD_COLUMNS, PRE_ARM_COLUMNS):
             raise ValueError(f"{path}: header {reader.fieldnames} != expected {list(CSV_COLUMNS)}")
         rows = list(reader)
     if not rows:
