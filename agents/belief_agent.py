@@ -231,14 +231,10 @@ class BeliefAgent(Configured, BaseAgent):
             poses, w = b.poses[pick], np.full(n_plan, 1.0 / n_plan)
         else:
             poses = b.poses
-        travel, cos_inc = tip_travel(self.caster, rays, poses, self.sensor.tip_radius)
-        # The likelihood sees a contact's distance from each surface, i.e. a shift along the ray
-        # times cos θ: compare predictions in that coordinate (mean cos θ of the ray's hits).
-        hit = np.isfinite(travel)
+        along, hit = self._planning_travel(rays, poses)
         if self.config.search == "hit" and not b.contact.any():
             return w @ hit  # P(contact) (C,): until the object is found, find it
-        cos_ray = np.where(hit, cos_inc, 0.0).sum(axis=0) / np.maximum(hit.sum(axis=0), 1)
-        along, sigma = travel * cos_ray, self.config.plan_sigma * self.sensor.std
+        sigma = self.config.plan_sigma * self.sensor.std
         full = touch_information(along, w, sigma)
         if not b.contact.any():
             return full
@@ -249,6 +245,16 @@ class BeliefAgent(Configured, BaseAgent):
             lambda i: touch_information(along[i], w[i], sigma),
             self.config.plan_within,
         )
+
+    def _planning_travel(self, rays: np.ndarray, poses: np.ndarray):
+        """(P, C) the predicted travel (m, NaN: a miss) of poses (P, 4, 4) on rays (C, 6) in the
+        coordinate the planner compares, and (P, C) which of them hit. The likelihood sees a
+        contact's distance from each surface, i.e. a shift along the ray times cos θ: the
+        travel is scaled by the mean cos θ of the ray's hits."""
+        travel, cos_inc = tip_travel(self.caster, rays, poses, self.sensor.tip_radius)
+        hit = np.isfinite(travel)
+        cos_ray = np.where(hit, cos_inc, 0.0).sum(axis=0) / np.maximum(hit.sum(axis=0), 1)
+        return travel * cos_ray, hit
 
     def _modes(self, poses: np.ndarray) -> np.ndarray | None:
         """(P,) the modes of planning poses (P, 4, 4) (:func:`agents.plan_modes.plan_modes`),

@@ -8,10 +8,9 @@ Two oriented points (p₁, m₁), (p₂, m₂), d = p₂ − p₁, have the rigi
 (a distance, m, and three angles, rad). :class:`PairTable` holds the feature of every ordered pair
 of surface samples (q, u) more than ``min_distance`` apart (:func:`pair_table`: 600 of the
 belief's surface samples), quantized to bins of ``distance_step`` and ``angle_step``, sorted by
-bin. :func:`pair_feature_poses` bins
-every ordered pair of contacts the same way (and at ± half a distance step: two contacts' noise
-moves their distance by ~√2 σ) and, for each surface pair in the same bin, the pose that puts
-the surface pair on the contact pair: R = F_c F_sᵀ with the frames F = [m, d⊥, m × d⊥] (d⊥: d's
+bin. :func:`pair_feature_poses` bins every ordered pair of contacts the same way (at ‖d‖ ± half
+a distance step: two contacts' noise moves their distance by ~√2 σ) and, for each surface pair in
+the same bin, the pose that puts the surface pair on the contact pair: R = F_c F_sᵀ with the frames F = [m, d⊥, m × d⊥] (d⊥: d's
 part perpendicular to m) of the contacts and of the samples, t = p̄ − R q̄ (the pairs' midpoints).
 
 A single contact matched to a single sample (``agents.mode_search.point_pair_poses``) leaves
@@ -29,8 +28,8 @@ from collections import OrderedDict
 import numpy as np
 
 TABLE_POINTS = 600
-"""Surface samples of a :func:`pair_table` (every ⌊S / 600⌋-th of the surface's, ~360 000
-ordered pairs)."""
+"""Surface samples of a :func:`pair_table`: 600 evenly spaced indices into the surface's S
+samples (~360 000 ordered pairs)."""
 DISTANCE_STEP = 0.008
 """Distance bin (m): two contacts' noise moves their distance by ~√2 σ = 7 mm at σ = 5 mm."""
 ANGLE_STEP = np.deg2rad(15.0)

@@ -12,7 +12,7 @@ over the paired runs:
   bound of the true mean, stated in the table); the median is printed "> T" when at least half
   of the runs never got there (:func:`median_touches`), since it is then one of the unknown counts;
 * success@15 (M < 1 cm at touch 15, over the runs that reached touch 15) with its 95 % Wilson
-  score interval (:func:`success_interval`: how far another draw of as many runs could land),
+  score interval (:func:`success_interval`: the spread from the draw of runs alone),
   and the median [IQR] of M at touch 15, mm;
 * paired tests (same true pose, prior and noise in run r of every agent): the Wilcoxon
   signed-rank test of M at touch 10 and of the touches-to-stay between ``mi`` and each

@@ -41,8 +41,7 @@ from scipy.spatial.transform import Rotation
 
 from agents import make_agent
 from agents.base import Decision
-from agents.belief import tip_travel
-from agents.belief_agent import BeliefAgent
+from agents.belief_agent import MODE_POINTS_STRIDE, BeliefAgent
 from agents.harness.cli import Parser
 from agents.harness.results import SUCCESS_ADI_M
 from agents.mode_search import ModeSearch
@@ -106,18 +105,16 @@ class PlannerOracle(_Knows):
         if not b.contact.any():
             return super()._decide()
         poses = b.poses[systematic(b.weights, self.config.n_plan, self.rng)]
-        wrong = poses[_add(poses, self.truth, b.surface.points[::25]) >= SUCCESS_ADI_M]
+        add = _add(poses, self.truth, b.surface.points[::MODE_POINTS_STRIDE])
+        wrong = poses[add >= SUCCESS_ADI_M]
         if len(wrong) <= WRONG_SHARE * len(poses):
             return super()._decide()
         rays, hit = self._candidates(self.estimate)
         pool = np.flatnonzero(hit) if hit.any() else np.arange(len(rays))
-        both = np.concatenate([self.truth[None], wrong])
-        travel, cos_inc = tip_travel(self.caster, rays[pool], both, self.sensor.tip_radius)
-        hits = np.isfinite(travel)
-        cos_ray = np.where(hits, cos_inc, 0.0).sum(axis=0) / np.maximum(hits.sum(axis=0), 1)
+        along, _ = self._planning_travel(rays[pool], np.concatenate([self.truth[None], wrong]))
         scores = np.full(len(rays), -np.inf)
         sigma = self.config.plan_sigma * self.sensor.std
-        scores[pool] = evidence_against(travel * cos_ray, sigma)  # as mi's planner compares
+        scores[pool] = evidence_against(along, sigma)  # as mi's planner compares
         return Decision(rays, scores, int(np.argmax(scores)))
 
 
