@@ -10,8 +10,9 @@ of surface samples (q, u) more than ``min_distance`` apart (:func:`pair_table`: 
 belief's surface samples), quantized to bins of ``distance_step`` and ``angle_step``, sorted by
 bin. :func:`pair_feature_poses` bins every ordered pair of contacts the same way (at ‖d‖ ± half
 a distance step: two contacts' noise moves their distance by ~√2 σ) and, for each surface pair in
-the same bin, the pose that puts the surface pair on the contact pair: R = F_c F_sᵀ with the frames F = [m, d⊥, m × d⊥] (d⊥: d's
-part perpendicular to m) of the contacts and of the samples, t = p̄ − R q̄ (the pairs' midpoints).
+the same bin, the pose that puts the surface pair on the contact pair: R = F_c F_sᵀ with the
+frames F = [m, d⊥, m × d⊥] (d⊥: d's part perpendicular to m) of the contacts and of the samples,
+t = p̄ − R q̄ (the pairs' midpoints).
 
 A single contact matched to a single sample (``agents.mode_search.point_pair_poses``) leaves
 the turn about its normal free, so few of its proposals land near the truth; a matched pair fixes
