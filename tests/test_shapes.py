@@ -2,7 +2,8 @@
 
 The generators' meshes, the committed assets (meta.json source and licence, hull fit), one
 physical touch per object in TactilePose-v0, the packaging globs, and scripts/make_shapes.py
-rebuilding the two fast objects byte-identically (the bottle's CoACD run takes ~6 s: skipped).
+rebuilding the two fast objects: meshes byte-identical, hull-fit statistics equal up to
+ray-casting rounding (the bottle's CoACD run takes ~6 s: skipped).
 """
 
 from __future__ import annotations
@@ -125,6 +126,25 @@ def test_package_data_ships_every_generated_asset_file():
             assert path in shipped, path
 
 
+def _assert_surface_stats_close(now: dict, ref: dict) -> None:
+    """The hull-fit statistics of a rebuild equal the bundled ones up to ray-casting rounding.
+
+    The block's and bracket's hulls coincide with their reference surface, so a contact lies on
+    it (distance ~1e-17 m) and ``contains`` decides inside/outside by rounding: another CPU (BLAS,
+    Embree kernels) flips a few of the 20000 rays. Counts stay exact; fractions agree within
+    1e-3 (20 rays) and distances within 0.1 mm.
+    """
+    assert now.keys() == ref.keys()
+    assert now["rays"] == ref["rays"]
+    for key in ("contact_inside_fraction", "miss_fraction"):
+        assert now[key] == pytest.approx(ref[key], abs=1e-3), key
+    for part in ("contact_to_reference", "along_ray"):
+        assert now[part].keys() == ref[part].keys(), part
+        assert abs(now[part]["n"] - ref[part]["n"]) <= 20, part
+        for stat in ("median", "p90", "max", "mean"):
+            assert now[part][stat] == pytest.approx(ref[part][stat], abs=1e-4), (part, stat)
+
+
 @pytest.mark.slow
 def test_make_shapes_rebuilds_the_prisms_identically(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(ROOT / "scripts"))  # make_shapes imports build_assets
@@ -139,6 +159,7 @@ def test_make_shapes_rebuilds_the_prisms_identically(tmp_path, monkeypatch):
             assert (built / path.name).read_bytes() == path.read_bytes(), path
         meta, ref = (json.loads((d / "meta.json").read_text()) for d in (built, bundled))
         meta.pop("versions"), ref.pop("versions")  # installed trimesh/coacd may differ
+        _assert_surface_stats_close(meta.pop("surface_distance"), ref.pop("surface_distance"))
         assert meta == ref
     with pytest.raises(SystemExit):
         cli.main(["teapot", "--out", str(tmp_path)])
