@@ -15,7 +15,9 @@ the tip radius and ``standoff``. Never on the object's true pose:
    without contact once the finger reaches ``travel_limit`` or has left the search region
    (nothing can lie beyond it). A ray that misses the search region cannot touch anything: it
    ends at once, travel 0, no step;
-4. retract: the setpoint runs back to 0 at ``approach_speed`` and the finger follows.
+4. retract: the setpoint runs back to 0 at ``approach_speed`` and the finger follows (a finger
+   held by a hull behind it, its tip past the hull's edge, finishes with collision detection
+   off: ``Probe._retract``).
 
 So a touch's travel, duration and step count are a function of the ray, the search region and,
 for a contact, the travel at which the contact happened: nothing else about the true pose.
@@ -59,7 +61,6 @@ not batching: MuJoCo's own collision test of the tip against the hulls, on a scr
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import numbers
@@ -74,6 +75,7 @@ from envs.physics import ScenePhysics
 from envs.probe_bounds import ServoPhysics, check_settings
 from envs.ray_geometry import ball_interval, collision_radius, merge, static_reach
 from envs.start import StartSearch
+from envs.touch_types import ProbeSettings, TouchResult
 
 _SETTLE_TOL = 1e-3  # m: the retract ends once the finger is back within 1 mm of travel 0
 # m: slack of the contact ball, for the finger's discrete-time deviation from its setpoint (it lags
@@ -82,56 +84,8 @@ _GUARD = 5e-3
 _BEHIND = -0.02  # m: below the slide's lower limit (-0.01 m) minus _GUARD: the finger stays above
 _CONTACT_BIT = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
 _FREE_MIN = 8  # steps: shorter contact-free chunks stay in the scene (copying costs ~4 steps)
-
-
-@dataclasses.dataclass(frozen=True)
-class ProbeSettings:
-    """Guarded-move settings (SI units).
-
-    Attributes:
-        probe_speed: setpoint speed inside the search region (m/s), i.e. the contact speed.
-        approach_speed: setpoint speed outside the search region and for the retract (m/s).
-        force_threshold: summed normal force that ends the approach (N).
-        standoff: distance by which the search region reaches beyond the ball that holds the
-            object (plus the tip radius): where the finger slows to ``probe_speed`` (m).
-    """
-
-    probe_speed: float = 0.25
-    approach_speed: float = 1.0
-    force_threshold: float = 1.0
-    standoff: float = 0.02
-
-    def __post_init__(self) -> None:
-        for name in ("probe_speed", "approach_speed", "force_threshold", "standoff"):
-            value = getattr(self, name)
-            ok = isinstance(value, numbers.Real) and math.isfinite(value)
-            if not (ok and (value >= 0.0 if name == "standoff" else value > 0.0)):
-                bound = ">= 0" if name == "standoff" else "> 0"
-                raise ValueError(f"{name}={value!r}: expected a finite number {bound}")
-
-
-@dataclasses.dataclass(frozen=True)
-class TouchResult:
-    """Outcome of one touch.
-
-    Attributes:
-        contact: whether the force threshold was reached.
-        point: (3,) noise-free contact point on the object surface, world m (NaN if no contact).
-        normal: (3,) unit outward surface normal, world (NaN if no contact).
-        force: peak summed normal force during the approach (N).
-        travel: finger position along the ray at the end of the approach, from the ray origin
-            (m); negative if the finger met the object before reaching the origin (blocked start).
-        sim_time: simulated duration of approach plus retract (s).
-        steps: number of physics steps.
-    """
-
-    contact: bool
-    point: np.ndarray
-    normal: np.ndarray
-    force: float
-    travel: float
-    sim_time: float
-    steps: int
+_HELD_STEPS = 200  # steps: a finger that long without retracting is held (Probe._retract)
+_HELD_MOVE = 1e-7  # m: less than this back per step counts as not moving
 
 
 class Probe:
@@ -350,16 +304,25 @@ class Probe:
     def _retract(self, advance, windows) -> None:
         """Retract phase of :meth:`touch`: the setpoint back to 0, the finger within
         ``_SETTLE_TOL`` of it. Collisions stay on until the finger is clear of every window at
-        or below its travel (it only moves back)."""
+        or below its travel (it only moves back), or until it is held: the setpoint at 0 and the
+        finger not a ``_HELD_MOVE`` further back in ``_HELD_STEPS`` steps in a row (a tip that
+        passed a hull's edge with its momentum, the hull now behind it; the slide cannot go
+        around it). A held finger finishes the retract with collision detection off: the touch
+        was already measured, and the return path is the one it came along."""
         speed = self.settings.approach_speed
         dt = float(self.model.opt.timestep)
         qpos, act = self.physics.qpos, self.physics.act
         self.physics.ctrl[0] = -speed
+        held = 0  # steps in a row with the setpoint at 0 and the finger not moving back
         while act[0] > 0.0 or qpos[0] > _SETTLE_TOL:
             n = max(int(act[0] / (speed * dt)) if act[0] > 0.0 else 1, 1)
-            if any(lo <= qpos[0] and hi >= _BEHIND for lo, hi in windows):
+            if held < _HELD_STEPS and any(lo <= qpos[0] and hi >= _BEHIND for lo, hi in windows):
+                before = float(qpos[0])
                 advance(1, True)
+                held = held + 1 if act[0] <= 0.0 and qpos[0] > before - _HELD_MOVE else 0
             else:
+                if held >= _HELD_STEPS:  # off whatever skip_free_collisions says
+                    self.model.opt.disableflags |= _CONTACT_BIT
                 advance(n, False, speed * dt)
 
     def _place(

@@ -2,11 +2,13 @@
 
 import dataclasses
 
+import gymnasium
 import mujoco
 import numpy as np
 import pytest
 import trimesh
 
+import envs.probe  # also registers TactilePose-v0 (envs)
 from envs.objects import ObjectAsset, resolve_object
 from envs.probe import _GUARD, Probe, ProbeSettings
 from envs.scene import (
@@ -352,3 +354,34 @@ def test_switching_collisions_off_where_no_contact_can_exist_changes_nothing(nam
         assert model.opt.disableflags == 0  # switched back on after every touch
     assert 20 < contacts < 60
     assert fast._free is not None and exact._free is None
+
+
+#: The bracket's pose at reset(seed=1044) on the ``global`` task, and a ray (``mi_random``'s 10th
+#: touch there) on which the tip passes a hull's edge with its momentum and ends with that hull
+#: behind it: the slide cannot retract through it.
+HELD_POSE = (-0.048762951668646, 0.035846760305543, -0.046793996728979)
+HELD_RAY = (
+    -0.0320364325647594,
+    0.0190490010210355,
+    -0.0766810833090494,
+    0.6714793530751942,
+    0.7125283476098798,
+    -0.2035161719521409,
+)
+
+
+@pytest.mark.slow
+def test_a_finger_held_by_a_hull_behind_it_still_retracts(monkeypatch):
+    env = gymnasium.make("TactilePose-v0", object="bracket", task="global")
+    try:
+        _, info = env.reset(seed=1044)
+        np.testing.assert_allclose(info["object_pose"][:3], HELD_POSE, atol=1e-9)  # the case
+        obs, *_ = env.step(np.array(HELD_RAY))
+        probe = env.unwrapped.probe
+        assert obs["contact"] == 1 and probe.model.opt.disableflags == 0
+        assert abs(probe.physics.qpos[0]) <= 1e-3  # back at its start
+        monkeypatch.setattr(envs.probe, "_HELD_STEPS", 10**9)  # no fallback: held to the budget
+        with pytest.raises(RuntimeError, match="did not finish"):
+            env.step(np.array(HELD_RAY))
+    finally:
+        env.close()
