@@ -105,6 +105,7 @@ def test_confidence_is_reported_and_checked(mi_agent):
         BeliefAgent(MESH, converged_at=1.5)
 
 
+@pytest.mark.slow  # ~1.3 s: it builds a whole `mi` and 200 search rays
 def test_until_the_first_contact_mi_searches_with_axis_rays_inside_the_workspace():
     task = Task(prior_translation_range=0.1, prior_rotation_range_deg=180.0)
     settings = {"n_hypotheses": 60, "search": "hit"}
