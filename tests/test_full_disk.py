@@ -58,6 +58,29 @@ def test_a_failed_write_is_cut_back_to_whole_rows(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.csv"]  # no temporary file
 
 
+def test_a_failed_sync_is_cut_back_and_an_interrupted_one_keeps_its_rows(tmp_path, monkeypatch):
+    stream = rd.CsvStream(tmp_path / "results.csv", [ROW])
+    real = os.fsync
+
+    def fsync_raising(error):
+        def fsync(fd):
+            monkeypatch.setattr(rd.os, "fsync", real)  # once
+            raise error
+
+        return fsync
+
+    monkeypatch.setattr(rd.os, "fsync", fsync_raising(OSError(errno.EIO, os.strerror(errno.EIO))))
+    with pytest.raises(OutputError, match="Input/output error"):
+        stream.write([ROW, ROW])
+    assert rd.read_complete_rows(tmp_path / "results.csv") == ([ROW], 0)  # cut back
+    monkeypatch.setattr(rd.os, "fsync", fsync_raising(KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):  # Ctrl-C while the whole rows are being synced
+        stream.write([ROW, ROW])
+    stream.write([ROW])  # the stream goes on after them
+    stream.close()
+    assert rd.read_complete_rows(tmp_path / "results.csv") == ([ROW] * 4, 0)
+
+
 @pytest.mark.slow
 def test_a_batch_on_a_full_disk_keeps_whole_rows_and_resumes(tmp_path, monkeypatch):
     settings = RolloutSettings(touches=5, candidates=40)

@@ -273,8 +273,10 @@ def write_rows_atomic(path: Path, rows: Iterable[dict]) -> None:
 
 class CsvStream:
     """``results.csv`` written episode by episode: each episode's rows in whole lines, synced at
-    once; a failed write (:class:`OutputError`), or one that Ctrl-C or SIGTERM interrupts, is cut
-    back to the rows before it.
+    once; a failed write or sync (:class:`OutputError`), or a write that Ctrl-C or SIGTERM
+    interrupts, is cut back to the rows before it. An interrupt during the sync keeps the rows:
+    they are whole in the file by then (cutting them back lost a finished episode and, with no
+    rows left, the summary of an interrupted batch).
 
     Args:
         path: the CSV.
@@ -291,14 +293,19 @@ class CsvStream:
         data = csv_text(rows).encode()
         try:
             _write_all(self._fd, data)
-            os.fsync(self._fd)
         except OSError as err:
             self._cut_back()
             raise OutputError(self.path, err) from None
         except BaseException:  # Ctrl-C or SIGTERM inside the write: no torn episode is left
             self._cut_back()
             raise
-        self._size += len(data)
+        self._size += len(data)  # whole rows in the file: an interrupt from here keeps them
+        try:
+            os.fsync(self._fd)
+        except OSError as err:  # not on disk after all: back to the rows before
+            self._size -= len(data)
+            self._cut_back()
+            raise OutputError(self.path, err) from None
 
     def _cut_back(self) -> None:
         """Truncate the file to the whole rows written before (freeing needs no space)."""
