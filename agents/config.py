@@ -324,8 +324,13 @@ class BeliefAgentConfig(_Settings):
         check_reals(self, ("confidence_radius",), strict=True)
         check_reals(self, ("normal_outlier", "converged_at"), strict=False)
         check_reals(self, ("surface_share", "mode_search_pairs"), strict=False)
-        shares = ("normal_outlier", "converged_at", "surface_share", "plan_within")
-        for name in (*shares, "mode_search_pairs"):
+        for name in (
+            "normal_outlier",
+            "converged_at",
+            "surface_share",
+            "plan_within",
+            "mode_search_pairs",
+        ):
             value = getattr(self, name)
             if value > 1.0:
                 raise bad_value(name, value, "in [0, 1]")

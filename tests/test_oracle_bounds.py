@@ -53,7 +53,8 @@ def test_the_add_split_measures_from_the_truth():
     points = np.array([[0.01, 0.0, 0.0], [-0.01, 0.0, 0.0]])
     shifted = np.tile(np.eye(4), (2, 1, 1))
     shifted[1, :3, 3] = [0.0, 0.02, 0.0]
-    np.testing.assert_allclose(oracle._add(shifted, np.eye(4), points), [0.0, 0.02])
+    add = [oracle.metrics.add(np.eye(4), T, points) for T in shifted]  # as PlannerOracle splits
+    np.testing.assert_allclose(add, [0.0, 0.02], atol=1e-15)
 
 
 @pytest.mark.slow

@@ -30,10 +30,14 @@ def rewrite_report(out_dir: str | Path) -> Results:
     """Write ``summary.md`` and ``plots/*.png`` of the finished batch in ``out_dir`` again;
     returns its :class:`Results`. ValueError if it lacks ``results.csv`` or ``config.json``, or
     is not finished."""
+    out = Path(out_dir)
+    return _rewrite(out, _config(out))
+
+
+def _rewrite(out: Path, cfg: dict) -> Results:
+    """:func:`rewrite_report` of the batch in ``out`` whose ``config.json`` is ``cfg``."""
     from agents.harness.report import write_report
 
-    out = Path(out_dir)
-    cfg = _config(out)
     s = cfg["settings"]
     return write_report(
         out,
@@ -52,6 +56,7 @@ def rewrite_objects(out_dir: str | Path, names: list[str]) -> None:
     from agents.harness.objects_summary import write_objects_summary
 
     out = Path(out_dir)
-    metrics = {n: _config(out / n)["success_metric"] for n in names}
-    tables = {n: rewrite_report(out / n) for n in names}
+    configs = {n: _config(out / n) for n in names}
+    tables = {n: _rewrite(out / n, cfg) for n, cfg in configs.items()}
+    metrics = {n: cfg["success_metric"] for n, cfg in configs.items()}
     write_objects_summary(out, tables, metrics)

@@ -46,6 +46,7 @@ from agents.harness.cli import Parser
 from agents.harness.results import SUCCESS_ADI_M
 from agents.mode_search import ModeSearch
 from agents.resampling import systematic
+from tiqf import metrics
 from tiqf.quaternion import pose_to_matrix
 
 HERE = str(Path(__file__).resolve().parent)
@@ -105,7 +106,8 @@ class PlannerOracle(_Knows):
         if not b.contact.any():
             return super()._decide()
         poses = b.poses[systematic(b.weights, self.config.n_plan, self.rng)]
-        add = _add(poses, self.truth, b.surface.points[::MODE_POINTS_STRIDE])
+        points = b.surface.points[::MODE_POINTS_STRIDE]
+        add = np.array([metrics.add(self.truth, T, points) for T in poses])  # (P,) m
         wrong = poses[add >= SUCCESS_ADI_M]
         if len(wrong) <= WRONG_SHARE * len(poses):
             return super()._decide()
@@ -146,13 +148,6 @@ class TransplantSearch(_TruthSearch):
             if close and belief.confidence(self.truth) < self.represented:
                 return self.truth.copy()
         return super().find(belief, rng, twins_only)
-
-
-def _add(poses: np.ndarray, truth: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(P,) ADD (m) of poses (P, 4, 4) from ``truth`` over object-frame ``points`` (M, 3)."""
-    at_truth = points @ truth[:3, :3].T + truth[:3, 3]
-    moved = np.einsum("pij,mj->pmi", poses[:, :3, :3], points) + poses[:, None, :3, 3]
-    return np.linalg.norm(moved - at_truth[None], axis=2).mean(axis=1)
 
 
 def _variant(cls, search=None):

@@ -98,21 +98,6 @@ def coverage_lp_bound(hit: np.ndarray, n: int) -> float:
     return float(min(1.0, -out.fun))
 
 
-def coverage(
-    name: str,
-    trans: float,
-    rot_deg: float,
-    poses: int,
-    rays: int,
-    touches: int,
-    tip: float = DEFAULT_TIP_RADIUS,
-):
-    """(best single-ray share, greedy shares after 1..touches rays on held-out poses) for
-    object ``name`` (:func:`hit_matrix`, :func:`greedy_shares`)."""
-    hit, held_out = hit_matrix(name, trans, rot_deg, poses, rays, tip)
-    return float(hit.mean(axis=0).max()), greedy_shares(hit, touches, held_out)
-
-
 def _bound(hit: np.ndarray, n: int, greedy_in_sample: float) -> float:
     """:func:`coverage_lp_bound`, 1 without solving where n greedy rays already hit every
     sampled pose (the LP's optimum is at least that share)."""
