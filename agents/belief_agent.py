@@ -45,17 +45,16 @@ from agents.belief import PoseBelief, SensorModel, tip_travel
 from agents.belief_moves import MoveKernel
 from agents.candidates import SurfaceAim
 from agents.config import MIN_INCIDENCE_COS, BeliefAgentConfig, Configured
-from agents.distance_grid import distance_grid
 from agents.geometry import RayCaster, hypothetical_contacts
 from agents.information import touch_information
 from agents.mode_search import POLISH_GAIN, ModeSearch, polish_pose
 from agents.observation import Touch
+from agents.plan_check import checked_scores
 from agents.plan_modes import mode_score, plan_modes
 from agents.resampling import systematic
 from agents.samples import even_samples
 from agents.table_prior import TablePrior, ray_sampler
 from agents.task import Task
-from agents.update_information import update_information
 from tiqf import TIQF
 
 CHOICES = ("mi", "random")
@@ -265,26 +264,10 @@ class BeliefAgent(Configured, BaseAgent):
         return plan_modes(poses, points, self.config.plan_mode_radius)
 
     def _checked(self, rays: np.ndarray, scores: np.ndarray) -> np.ndarray:
-        """(C,) scores: the best ``plan_check`` of ``scores`` (C,) by I(Z; K) re-scored by the
-        update's likelihood (:func:`agents.update_information.update_information`, over
-        ``plan_check_hypotheses`` hypotheses drawn by weight; without normals the surface
-        distances from :func:`agents.distance_grid.distance_grid`), −inf for the others."""
-        b, J = self.belief, self.config.plan_check_hypotheses
-        finite = np.flatnonzero(np.isfinite(scores))
-        top = finite[np.argsort(-scores[finite], kind="stable")[: self.config.plan_check]]
-        pick = systematic(b.weights, J, self.rng)
-        out = np.full(len(scores), -np.inf)
-        poses, w = b.poses[pick], np.full(J, 1.0 / J)
-        normals = self.config.plan_check_normals
-        grid = None if normals else distance_grid(b.surface)  # built once per process
-
-        def information(i: np.ndarray) -> np.ndarray:  # I_L over the poses i
-            args = (self.caster, b.surface, self.sensor, rays[top], poses[i], w[i])
-            return update_information(*args, normals=normals, grid=grid)
-
-        full = information(np.arange(J))
-        out[top] = mode_score(full, self._modes(poses), w, information, self.config.plan_within)
-        return out
+        """(C,) scores: the best ``plan_check`` of ``scores`` (C,) by I(Z; K) re-scored with the
+        update's likelihood, by information or by the ADD risk removed
+        (:func:`agents.plan_check.checked_scores`), −inf for the others."""
+        return checked_scores(self, rays, scores, self._modes)
 
     def _update(self, ray: np.ndarray, touch: Touch) -> bool:
         """Update the belief with the touch just made; refine the estimate with TIQF."""

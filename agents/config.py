@@ -212,6 +212,7 @@ _BELIEF_CHOICES = {
     "confidence_metric": ("add", "adi"),
     "search": ("hit", "info"),
     "aim": ("belief", "estimate"),
+    "plan_check_score": ("information", "risk"),
 }
 """The string settings of :class:`BeliefAgentConfig` and their choices."""
 
@@ -268,7 +269,12 @@ class BeliefAgentConfig(_Settings):
         plan_check: after a contact, ``mi`` re-scores its best ``plan_check`` candidates by
             I(Z; K) with the update's own likelihood (:mod:`agents.update_information`; 0:
             off); plan_check_hypotheses: J, its hypotheses (drawn by weight);
-            plan_check_normals: its predicted contacts carry a measured normal (README).
+            plan_check_normals: its predicted contacts carry a measured normal (README);
+            plan_check_score: what the re-scoring values: ``"information"`` (I_L, nats) or
+            ``"risk"`` (the ADD risk the touch is expected to remove, m,
+            :mod:`agents.update_risk`; ``plan_within`` and ``plan_check_normals`` do not
+            apply to it), plan_risk_cap: the ADD (m) from which every error counts the same
+            in that risk.
         belief_kwargs: extra :class:`agents.belief.PoseBelief` arguments.
     """
 
@@ -299,6 +305,8 @@ class BeliefAgentConfig(_Settings):
     plan_check: int = 24
     plan_check_hypotheses: int = 32
     plan_check_normals: bool = False
+    plan_check_score: str = "information"
+    plan_risk_cap: float = 0.03
     belief_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -318,7 +326,7 @@ class BeliefAgentConfig(_Settings):
             },
         )
         self._check_task()
-        check_reals(self, ("plan_sigma", "plan_mode_radius"), strict=True)
+        check_reals(self, ("plan_sigma", "plan_mode_radius", "plan_risk_cap"), strict=True)
         check_reals(self, ("plan_within",), strict=False)
         check_reals(self, ("hit_offset",), strict=False)
         check_reals(self, ("confidence_radius",), strict=True)

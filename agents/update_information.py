@@ -83,32 +83,54 @@ def update_information(
     predicted contacts carry their surface normal (module docstring); ``grid`` (without
     ``normals``): the surface distances from :class:`agents.distance_grid.DistanceGrid` instead
     of the KD tree (:func:`grid_log_likelihood`)."""
-    w = np.asarray(weights, float)
-    if w.shape != (len(poses),) or not np.all(w >= 0.0) or w.sum() <= 0.0:
-        raise ValueError(f"weights: expected {len(poses)} non-negative values, got {w.shape}")
-    log_w = np.log(w / w.sum())  # −inf for a zero weight
-    J, C = len(poses), len(rays)
-    contact, points, n_pred = predicted_touches(caster, surface, rays, poses, sensor.tip_radius)
-    if grid is not None and not normals:
-        ll = grid_log_likelihood(caster, grid, sensor, rays, contact, points, poses)
-    else:
-        if not normals:
-            n_pred = np.zeros_like(n_pred)  # a zero normal: no normal factor
-        touches = np.broadcast_to(rays[None], (J, C, 6)).reshape(-1, 6)  # touch (j, c) on ray c
-        ll = touch_log_likelihood(
-            caster,
-            surface,
-            touches,
-            contact.reshape(-1),
-            points.reshape(-1, 3),
-            n_pred.reshape(-1, 3),
-            poses,
-            sensor,
-        ).reshape(J, J, C)  # [k, j, c] log L(z_jc | T_k)
+    log_w = log_weights(weights, len(poses))
+    J = len(poses)
+    ll = predicted_log_likelihood(caster, surface, sensor, rays, poses, normals, grid)
     mix = logsumexp(log_w[:, None, None] + ll, axis=0)  # (J, C) log Σ_k w_k L(z_jc | T_k)
     own = ll[np.arange(J), np.arange(J)]  # (J, C) log L(z_jc | T_j)
     gain = np.where(np.isfinite(log_w)[:, None], own - mix, 0.0)  # (J, C)
     return np.exp(log_w) @ gain  # Σ_j w_j [...]
+
+
+def log_weights(weights: np.ndarray, n: int) -> np.ndarray:
+    """(n,) log of the weights (n,) normalized (−inf for a zero weight); ValueError unless they
+    are n non-negative values with a positive sum."""
+    w = np.asarray(weights, float)
+    if w.shape != (n,) or not np.all(w >= 0.0) or w.sum() <= 0.0:
+        raise ValueError(f"weights: expected {n} non-negative values, got {w.shape}")
+    with np.errstate(divide="ignore"):
+        return np.log(w / w.sum())
+
+
+def predicted_log_likelihood(
+    caster: RayCaster,
+    surface: Surface,
+    sensor: SensorModel,
+    rays: np.ndarray,
+    poses: np.ndarray,
+    normals: bool = False,
+    grid: DistanceGrid | None = None,
+) -> np.ndarray:
+    """log L(z_jc | T_k) (J, J, C): the noise-free touch z_jc that pose j of ``poses`` (J, 4, 4)
+    predicts on ray c of ``rays`` (C, 6) (:func:`predicted_touches`), scored by every pose k with
+    the update's likelihood; ``normals`` and ``grid`` as in :func:`update_information`."""
+    J, C = len(poses), len(rays)
+    contact, points, n_pred = predicted_touches(caster, surface, rays, poses, sensor.tip_radius)
+    if grid is not None and not normals:
+        return grid_log_likelihood(caster, grid, sensor, rays, contact, points, poses)
+    if not normals:
+        n_pred = np.zeros_like(n_pred)  # a zero normal: no normal factor
+    touches = np.broadcast_to(rays[None], (J, C, 6)).reshape(-1, 6)  # touch (j, c) on ray c
+    return touch_log_likelihood(
+        caster,
+        surface,
+        touches,
+        contact.reshape(-1),
+        points.reshape(-1, 3),
+        n_pred.reshape(-1, 3),
+        poses,
+        sensor,
+    ).reshape(J, J, C)  # [k, j, c] log L(z_jc | T_k)
 
 
 def grid_log_likelihood(

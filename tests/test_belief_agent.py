@@ -124,12 +124,16 @@ def test_until_the_first_contact_mi_searches_with_axis_rays_inside_the_workspace
 
 
 @pytest.mark.slow  # builds the bunny's distance grid (~2 s)
-def test_plan_check_chooses_among_the_best_candidates_by_the_updates_likelihood():
+@pytest.mark.parametrize("score", ["information", "risk"])
+def test_plan_check_chooses_among_the_best_candidates_by_the_updates_likelihood(score):
     """With ``plan_check=5``, after a contact only five candidates keep a score (I_L >= 0, the
-    update's expected information) and the choice is one of them; before it, I(Z; K) alone."""
+    update's expected information, or the ADD risk it removes) and the choice is one of them;
+    before it, I(Z; K) alone."""
     from agents.geometry import RayCaster
 
-    agent = make_agent("mi", MESH, np.random.default_rng(0), n_candidates=80, plan_check=5)
+    agent = make_agent(
+        "mi", MESH, np.random.default_rng(0), n_candidates=80, plan_check=5, plan_check_score=score
+    )
     agent.reset(PRIOR, rng=np.random.default_rng(1))
     truth = agent.estimate  # the prior's pose: touches of the truth, noise-free
     caster = RayCaster(MESH)
@@ -143,7 +147,8 @@ def test_plan_check_chooses_among_the_best_candidates_by_the_updates_likelihood(
         point = truth[:3, :3] @ points[0, 0] + truth[:3, 3] if hit else np.zeros(3)
         agent.observe({"contact": int(hit), "point": point, "normal": -ray[3:] * hit})
     assert had_contact
-    assert np.all(scores[np.isfinite(scores)] >= -1e-9)
+    if score == "information":  # its own noise-free touch is each pose's likeliest: I_L >= 0
+        assert np.all(scores[np.isfinite(scores)] >= -1e-9)
     assert np.isfinite(scores[agent.last_decision.chosen])
     with pytest.raises(ValueError, match="plan_check"):
         make_agent("mi", MESH, np.random.default_rng(0), plan_check=-1)

@@ -68,3 +68,23 @@ def test_the_script_runs_each_variant_paired_against_mi(tmp_path, capsys):
     with pytest.raises(SystemExit) as bad:
         oracle.main(["--variants", "psychic", "--out", str(tmp_path / "x")])
     assert bad.value.code == 2
+
+
+def test_both_is_the_planner_oracle_with_the_transplant_search():
+    from envs.objects import resolve_object
+
+    mesh = resolve_object("block").reference_mesh
+    agent = oracle.both(mesh, np.random.default_rng(0))
+    assert isinstance(agent, oracle.PlannerOracle)
+    assert isinstance(agent.searcher, oracle.TransplantSearch)
+
+
+@pytest.mark.slow
+def test_the_script_runs_on_the_arm_and_table(tmp_path, capsys):
+    args = ["--env", "TactilePoseArm-v0", "--task", "table", "--object", "block", "--runs", "1"]
+    more = ["--touches", "3", "--candidates", "40", "--variants", "both", "--workers", "1"]
+    assert oracle.main([*args, *more, "--out", str(tmp_path / "arm")]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [ln.split(":")[0] for ln in lines] == ["both", "both"]
+    config = (tmp_path / "arm" / "block" / "config.json").read_text()
+    assert '"TactilePoseArm-v0"' in config and '"table"' in config

@@ -2,6 +2,8 @@
 
     python docs/examples/oracle_bounds.py --task global --object bunny,block --runs 30 --seed 1 \\
         --out /tmp/oracles
+    python docs/examples/oracle_bounds.py --env TactilePoseArm-v0 --task table \\
+        --object ycb:mug,ycb:adjustable_wrench --touches 15 --out /tmp/oracles_arm
 
 Runs `mi` and oracle variants of it on the same paired runs (the harness's batch, one folder per
 object under ``--out``), then prints, per object and pooled, each variant against `mi` as
@@ -26,6 +28,9 @@ has) and uses it in one place only; the belief, its update and the estimate are 
   ``margin`` of the belief's best hypothesis and the belief holds under ``represented`` of its
   mass within 1 cm of it (the evidence still decides whether it stays). An upper bound of
   ``proposal``: the exact truth also fixes the directions a few contacts leave free.
+* ``both``: the ``planner`` and the ``transplant`` oracles together: the truth offered to the
+  belief and the touches chosen to refute its wrong part. What is left is the belief's update
+  and estimate with these touches.
 
 The split by ADD treats a symmetric object's equivalent poses as wrong: use objects without
 symmetry (the bunny, the block, the bracket).
@@ -54,7 +59,7 @@ if HERE not in sys.path:  # the batch's workers import this module; it imports p
     sys.path.insert(0, HERE)
 import paired_batches  # noqa: E402
 
-VARIANTS = ("planner", "proposal", "transplant")
+VARIANTS = ("planner", "proposal", "transplant", "both")
 WRONG_SHARE = 0.05
 """The planner oracle acts while more than this share of the planning draws is 1 cm off."""
 PERTURB = (0.02, 15.0)
@@ -164,6 +169,7 @@ def _variant(cls, search=None):
 planner = _variant(PlannerOracle)
 proposal = _variant(_Knows, ProposalSearch)
 transplant = _variant(_Knows, TransplantSearch)
+both = _variant(PlannerOracle, TransplantSearch)
 
 
 def compare(out: Path, variants: list[str], touch: int) -> list[str]:
@@ -182,6 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     from agents.harness.rollout import RolloutSettings
 
     p = Parser(description=__doc__)
+    p.add_argument("--env", default="TactilePose-v0", help="TactilePose-v0 or TactilePoseArm-v0")
     p.add_argument("--task", default="global")
     p.add_argument("--object", default="bunny,block")
     p.add_argument("--variants", default=",".join(VARIANTS))
@@ -198,7 +205,11 @@ def main(argv: list[str] | None = None) -> int:
         if not variants or set(variants) - set(VARIANTS):
             raise ValueError(f"--variants {args.variants!r}: expected some of {VARIANTS}")
         settings = RolloutSettings(
-            object=objects[0], task=args.task, touches=args.touches, candidates=args.candidates
+            env=args.env,
+            object=objects[0],
+            task=args.task,
+            touches=args.touches,
+            candidates=args.candidates,
         )
         criteria = ("mi", *(f"oracle_bounds:{v}" for v in variants))
         config = BatchConfig(
