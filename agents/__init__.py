@@ -37,6 +37,12 @@ ANY_ROTATION_PAIR_SHARE = 0.5
 (:mod:`agents.pair_features`). Elsewhere 0: measured, the pairs gained nothing on the ``wide``
 and ``table`` tasks and cost touches on ``standard`` (README, Current limits)."""
 
+TABLE_HIT_OFFSET = 0.0
+"""The belief agents' ``hit_offset`` on the ``table`` task (the object resting in a stable pose):
+no sideways check of the candidate pool, so rays that pass beside a hypothesis's body and meet
+only its thin parts (a mug's handle, a wrench's jaw) are candidates. Those are the rays that
+tell a table pose's yaw and flip apart. Elsewhere the config's 1 cm (README, Current limits)."""
+
 AGENT_NAMES = ("prior", *GAIN_CRITERIA, "random", *BELIEF_AGENTS)
 """Every name :func:`make_agent` accepts; ``random`` is :class:`RandomAgent`, ``prior`` the
 baseline that touches nothing (:class:`PriorAgent`)."""
@@ -47,15 +53,17 @@ def agent_settings(name: str, task: Task | dict | None = None, preset: str = "de
     besides the task itself (its ``task`` argument, which the configs embed): for the paper
     agents the ``preset``'s thresholds (:mod:`agents.config`); for the belief agents (which read
     the noise, the tip and the prior's support from the task) ``mode_search_pairs`` =
-    :data:`ANY_ROTATION_PAIR_SHARE` when the prior allows any 3-D rotation, else none; none for
-    ``prior``."""
+    :data:`ANY_ROTATION_PAIR_SHARE` when the prior allows any 3-D rotation, and ``hit_offset``
+    = :data:`TABLE_HIT_OFFSET` on the table task; none for ``prior``."""
     task = Task() if task is None else Task.from_info(task)
     if name not in AGENT_NAMES:
         raise ValueError(f"agent name must be one of {AGENT_NAMES}, got {name!r}")
     if name == "prior":
         return {}
     if name in BELIEF_AGENTS:
-        if task.prior_rotation_range_deg >= 180.0 and task.truth_orientation != "stable":
+        if task.truth_orientation == "stable":  # the table task
+            return {"hit_offset": TABLE_HIT_OFFSET}
+        if task.prior_rotation_range_deg >= 180.0:
             return {"mode_search_pairs": ANY_ROTATION_PAIR_SHARE}
         return {}
     return get_preset(preset).touch_agent_kwargs(task)
@@ -135,6 +143,7 @@ __all__ = [
     "IcpEstimator",
     "InfoGainAgent",
     "RandomAgent",
+    "TABLE_HIT_OFFSET",
     "TouchAgent",
     "PriorAgent",
     "TactileAgent",

@@ -241,7 +241,8 @@ class BeliefAgentConfig(_Settings):
             hypotheses against the information between modes once the object is touched
             (:mod:`agents.plan_modes`: I(Z; C) + β I(Z; K | C); 1: I(Z; K) as it is);
             plan_mode_radius: the modes' ADD radius (m).
-        hit_offset: sideways check of the candidate pool (m).
+        hit_offset: sideways check of the candidate pool (m); :func:`agents.agent_settings`
+            sets 0 on the table task (:data:`agents.TABLE_HIT_OFFSET`).
         aim: where the candidates aim: ``"belief"`` (its hypotheses) or ``"estimate"``.
         surface_share: with ``aim="belief"``, the share of candidates aimed at a surface
             sample of their hypothesis rather than a face of its box

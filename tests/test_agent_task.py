@@ -5,7 +5,14 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers TactilePose-v0)
-from agents import AGENT_NAMES, ANY_ROTATION_PAIR_SHARE, Task, agent_settings, make_agent
+from agents import (
+    AGENT_NAMES,
+    ANY_ROTATION_PAIR_SHARE,
+    TABLE_HIT_OFFSET,
+    Task,
+    agent_settings,
+    make_agent,
+)
 from tiqf.quaternion import pose_to_matrix
 
 
@@ -67,6 +74,20 @@ def test_the_pair_proposals_follow_a_prior_of_any_3d_rotation():
     off = make_agent("mi", mesh, rng, task=task, mode_search_pairs=0.0)  # a field overrides it
     assert off.searcher.pair_share == 0.0
     assert "mode_search_pairs" not in agent_settings("kl", task)  # the paper agents have none
+
+
+def test_the_candidate_pools_sideways_check_is_off_on_the_table_task():
+    """On the table task the belief agents' pool keeps rays that meet a hypothesis without the
+    1 cm sideways check; on every other task the config's 1 cm stays; a field overrides it."""
+    mesh = gymnasium.make("TactilePose-v0").unwrapped.object_mesh
+    rng = np.random.default_rng(0)
+    table = gymnasium.make("TactilePose-v0", task="table").reset(seed=0)[1]["task"]
+    for name in ("mi", "mi_random"):
+        assert make_agent(name, mesh, rng, task=table).config.hit_offset == TABLE_HIT_OFFSET
+        for other in (Task(), Task(prior_translation_range=0.1, prior_rotation_range_deg=180.0)):
+            assert make_agent(name, mesh, rng, task=other).config.hit_offset == 0.01
+    assert make_agent("mi", mesh, rng, task=table, hit_offset=0.01).config.hit_offset == 0.01
+    assert agent_settings("kl", table)["hit_offset"] == 0.01  # the paper agents: their preset
 
 
 def test_prior_agent_touches_nothing_and_answers_the_prior(wide):
