@@ -41,7 +41,9 @@ TABLE_HIT_OFFSET = 0.0
 """The belief agents' ``hit_offset`` on the ``table`` task (the object resting in a stable pose):
 no sideways check of the candidate pool, so rays that pass beside a hypothesis's body and meet
 only its thin parts (a mug's handle, a wrench's jaw) are candidates. Those are the rays that
-tell a table pose's yaw and flip apart. Elsewhere the config's 1 cm (README, Current limits)."""
+tell a table pose's yaw and flip apart. Elsewhere the config's 1 cm: measured, dropping it there
+did not help (the bracket lost on ``standard``, ``wide`` and ``global``; README, Current
+limits)."""
 
 AGENT_NAMES = ("prior", *GAIN_CRITERIA, "random", *BELIEF_AGENTS)
 """Every name :func:`make_agent` accepts; ``random`` is :class:`RandomAgent`, ``prior`` the
