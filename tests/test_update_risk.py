@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _planning_scene import poses_near_identity as _poses
+from _planning_scene import rays_at_origin as _rays
 from scipy.special import softmax
 
 from agents import make_agent
@@ -22,20 +24,6 @@ POINTS = Surface(MESH).points[::50]
 @pytest.fixture(scope="module")
 def model():
     return RayCaster(MESH), Surface(MESH)
-
-
-def _poses(n, rng, spread):
-    theta = rng.uniform(-1.0, 1.0, (n, 6)) * np.array([0.02, 0.02, 0.02, *[spread] * 3])
-    return offsets_to_poses(np.eye(4), theta)
-
-
-def _rays(n, rng):
-    """(n, 6) rays from a sphere of 0.3 m towards points near the origin."""
-    start = rng.normal(size=(n, 3))
-    start *= 0.3 / np.linalg.norm(start, axis=1, keepdims=True)
-    aim = rng.uniform(-0.03, 0.03, (n, 3))
-    d = (aim - start) / np.linalg.norm(aim - start, axis=1, keepdims=True)
-    return np.hstack([start, d])
 
 
 def test_the_add_matrix_is_tiqfs_add_pair_by_pair():
