@@ -50,7 +50,7 @@ from agents.information import touch_information
 from agents.mode_search import POLISH_GAIN, ModeSearch, polish_pose
 from agents.observation import Touch
 from agents.plan_check import checked_scores
-from agents.plan_modes import mode_score, plan_modes
+from agents.plan_modes import MODE_POINTS_STRIDE, mode_score, plan_modes
 from agents.resampling import systematic
 from agents.samples import even_samples
 from agents.table_prior import TablePrior, ray_sampler
@@ -58,11 +58,6 @@ from agents.task import Task
 from tiqf import TIQF
 
 CHOICES = ("mi", "random")
-
-
-MODE_POINTS_STRIDE = 25
-"""Every 25th of the belief's surface samples (5000 by default): the points of the planning
-modes' ADD."""
 
 
 class BeliefAgent(Configured, BaseAgent):

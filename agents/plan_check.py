@@ -14,13 +14,10 @@ from collections.abc import Callable
 import numpy as np
 
 from agents.distance_grid import distance_grid
-from agents.plan_modes import mode_score
+from agents.plan_modes import MODE_POINTS_STRIDE, mode_score
 from agents.resampling import systematic
 from agents.update_information import update_information
 from agents.update_risk import update_risk
-
-RISK_POINTS_STRIDE = 25
-"""Every 25th of the belief's surface samples (5000 by default): the points of the risk's ADD."""
 
 
 def checked_scores(
@@ -42,14 +39,14 @@ def checked_scores(
     top = finite[np.argsort(-scores[finite], kind="stable")[: cfg.plan_check]]
     pick = systematic(b.weights, J, agent.rng)
     poses, w = b.poses[pick], np.full(J, 1.0 / J)
+    out = np.full(len(scores), -np.inf)
+    if cfg.plan_check_score == "risk":  # no normals: the grid's distances, always
+        points = b.surface.points[::MODE_POINTS_STRIDE]
+        args = (agent.caster, b.surface, agent.sensor, rays[top], poses, w, points)
+        out[top] = update_risk(*args, cap=cfg.plan_risk_cap, grid=distance_grid(b.surface))  # m
+        return out
     normals = cfg.plan_check_normals
     grid = None if normals else distance_grid(b.surface)  # built once per process
-    out = np.full(len(scores), -np.inf)
-    if cfg.plan_check_score == "risk":
-        points = b.surface.points[::RISK_POINTS_STRIDE]
-        args = (agent.caster, b.surface, agent.sensor, rays[top], poses, w, points)
-        out[top] = update_risk(*args, cap=cfg.plan_risk_cap, grid=grid)  # ΔR, m
-        return out
 
     def information(i: np.ndarray) -> np.ndarray:  # I_L over the poses i
         args = (agent.caster, b.surface, agent.sensor, rays[top], poses[i], w[i])

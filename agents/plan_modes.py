@@ -25,6 +25,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+MODE_POINTS_STRIDE = 25
+"""Every 25th of the belief's surface samples (5000 by default): the points of the ADD between
+planning hypotheses (the modes here, the risk of :mod:`agents.update_risk`)."""
+
 
 def plan_modes(poses: np.ndarray, points: np.ndarray, radius: float) -> np.ndarray:
     """(K,) mode labels 0, 1, ... of poses (K, 4, 4): leader clustering in index order, each

@@ -46,10 +46,11 @@ from scipy.spatial.transform import Rotation
 
 from agents import make_agent
 from agents.base import Decision
-from agents.belief_agent import MODE_POINTS_STRIDE, BeliefAgent
+from agents.belief_agent import BeliefAgent
 from agents.harness.cli import Parser
 from agents.harness.results import SUCCESS_ADI_M
 from agents.mode_search import ModeSearch
+from agents.plan_modes import MODE_POINTS_STRIDE
 from agents.resampling import systematic
 from tiqf import metrics
 from tiqf.quaternion import pose_to_matrix
