@@ -22,6 +22,13 @@ from agents.task import DEFAULT_NOISE_STD, DEFAULT_TIP_RADIUS
 
 MIN_TIP_COS = 0.2  # cos(incidence) floor of the tip model: r / cos θ stays <= 5 r at grazing rays
 
+TABLE_STOP_MARGIN = 0.0015
+"""m of travel: a touch predicted this close before the table stop (:func:`table_stop`) is
+counted as stopped by the table. The probe registers a contact only after pressing about a
+millimetre into the surface (its force threshold), so the table can take a touch predicted just
+before the stop; counting one that does happen as a miss costs nothing, since a contact is scored
+by its distance from the surface, not by its travel."""
+
 
 @dataclasses.dataclass(frozen=True)
 class SensorModel:
@@ -38,6 +45,9 @@ class SensorModel:
         normal_kappa: concentration κ of the vMF factor on the measured normal (0: unused).
         normal_outlier: share η of measured normals that the vMF cannot explain: the normal
             factor is (1 − η) vMF(m; n_k, κ) + η / (4π) (0: the plain vMF).
+        floor: the table top's height z_f (world m) on the ``table`` task, None without a
+            table: the tip cannot go below z_f + r, so a ray's touch of a pose beyond the
+            point where the tip meets the table is a miss (:func:`table_stop`).
 
     Defaults calibrated on the tuning seeds (base seed 100, 30 runs x 15 touches, `mi`): with
     model_std 2 mm and κ = 10 the belief was overconfident (median rotation NEES at touch 15:
@@ -53,9 +63,12 @@ class SensorModel:
     miss_eps: float = 0.02
     normal_kappa: float = 5.0
     normal_outlier: float = 0.3
+    floor: float | None = None
 
     def __post_init__(self) -> None:
         check_reals(self, ("noise_std",), strict=True)  # m
+        if self.floor is not None and not np.isfinite(self.floor):
+            raise ValueError(f"floor={self.floor!r}: expected a finite height (m) or None")
         check_reals(self, ("tip_radius", "model_std", "normal_kappa"), strict=False)
         for name in ("outlier", "miss_eps"):
             value = getattr(self, name)
@@ -72,10 +85,16 @@ class SensorModel:
 
 
 def tip_travel(
-    caster: RayCaster, rays: np.ndarray, poses: np.ndarray, tip_radius: float
+    caster: RayCaster,
+    rays: np.ndarray,
+    poses: np.ndarray,
+    tip_radius: float,
+    floor: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Travel (K, C) m of the tip centre along each of C rays until it meets each of K poses,
-    and cos θ (K, C) of the incidence there (floored at 0.2); NaN where the ray misses the pose.
+    and cos θ (K, C) of the incidence there (floored at 0.2); NaN where the ray misses the pose
+    or, with a table top at z = ``floor`` (world m), where the tip meets the table first (or
+    less than :data:`TABLE_STOP_MARGIN` before).
 
     The tip centre moves along the ray; at a surface met at incidence θ (cos θ = −n·d) it stops
     r / cos θ before the ray's hit (exact for a plane). One embree call
@@ -83,7 +102,24 @@ def tip_travel(
     """
     distance, cos_inc = caster.cast_poses_travel(rays, poses)  # (K, C)
     cos_inc = np.maximum(cos_inc, MIN_TIP_COS)  # NaN stays NaN
-    return distance - tip_radius / cos_inc, cos_inc  # s − r / cos θ
+    travel = distance - tip_radius / cos_inc  # s − r / cos θ
+    if floor is not None:
+        stop = table_stop(rays, floor, tip_radius) - TABLE_STOP_MARGIN  # (C,)
+        blocked = travel > stop[None]  # NaN compares False
+        travel = np.where(blocked, np.nan, travel)
+        cos_inc = np.where(blocked, np.nan, cos_inc)
+    return travel, cos_inc
+
+
+def table_stop(rays: np.ndarray, floor: float, tip_radius: float) -> np.ndarray:
+    """(C,) travel (m) along each ray (C, 6) at which the tip (radius r) meets the table top
+    z = z_f: s_f = (o_z − z_f − r) / (−d_z) for a descending ray (d_z < 0), +inf for the
+    others (they never reach it). The env's probe stops there with no contact (a miss)."""
+    d_z = rays[:, 5] / np.linalg.norm(rays[:, 3:], axis=1)  # unit direction's z
+    height = rays[:, 2] - floor - tip_radius  # o_z − z_f − r
+    descending = d_z < 0.0
+    safe = np.where(descending, -d_z, 1.0)
+    return np.where(descending, height / safe, np.inf)  # s_f = (o_z − z_f − r) / (−d_z)
 
 
 NORMAL_SCALE = 0.005
@@ -179,7 +215,7 @@ def touch_log_likelihood(
     hits. Normalizing constants common to all k are kept, so values of different touches add up.
     """
     K = len(poses)
-    travel, _ = tip_travel(caster, rays, poses, sensor.tip_radius)  # (K, N), NaN: miss
+    travel, _ = tip_travel(caster, rays, poses, sensor.tip_radius, sensor.floor)  # NaN: miss
     out = np.where(np.isfinite(travel), np.log(sensor.miss_eps), 0.0)  # misses: ray crossed T_k
     c = np.flatnonzero(contact)
     if c.size == 0:

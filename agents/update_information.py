@@ -147,7 +147,7 @@ def grid_log_likelihood(
     :func:`~agents.touch_model.touch_log_likelihood` without the normal factor (its contact case,
     :func:`~agents.touch_model.contact_log_likelihood`), with the surface distance δ_k from
     ``grid`` and the tip travel of each pose cast once per ray (every z_jc on ray c shares it)."""
-    travel, _ = tip_travel(caster, rays, poses, sensor.tip_radius)  # (K, C), NaN: miss
+    travel, _ = tip_travel(caster, rays, poses, sensor.tip_radius, sensor.floor)  # NaN: miss
     K, (J, C) = len(poses), contact.shape
     crossed = np.isfinite(travel)  # the ray meets T_k
     out = np.broadcast_to(np.where(crossed, np.log(sensor.miss_eps), 0.0)[:, None], (K, J, C))
