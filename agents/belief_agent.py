@@ -108,7 +108,6 @@ class BeliefAgent(Configured, BaseAgent):
             normal_outlier=float(cfg.normal_outlier),
             floor=None if self.table_prior is None else self.table_prior.height,  # the table top
         )
-        self._tip = (self.sensor.tip_radius, self.sensor.floor)  # tip_travel's r and table top
         self.caster = RayCaster(self.mesh)
         self.sampler = ray_sampler(self.mesh.bounds, self.task)  # above the table, if any
         self.belief = PoseBelief(
@@ -247,7 +246,8 @@ class BeliefAgent(Configured, BaseAgent):
         coordinate the planner compares, and (P, C) which of them hit. The likelihood sees a
         contact's distance from each surface, i.e. a shift along the ray times cos θ: the
         travel is scaled by the mean cos θ of the ray's hits."""
-        travel, cos_inc = tip_travel(self.caster, rays, poses, *self._tip)
+        sensor = self.sensor
+        travel, cos_inc = tip_travel(self.caster, rays, poses, sensor.tip_radius, sensor.floor)
         hit = np.isfinite(travel)
         cos_ray = np.where(hit, cos_inc, 0.0).sum(axis=0) / np.maximum(hit.sum(axis=0), 1)
         return travel * cos_ray, hit

@@ -104,18 +104,24 @@ def tip_travel(
     cos_inc = np.maximum(cos_inc, MIN_TIP_COS)  # NaN stays NaN
     travel = distance - tip_radius / cos_inc  # s − r / cos θ
     if floor is not None:
-        stop = table_stop(rays, floor, tip_radius) - TABLE_STOP_MARGIN  # (C,)
-        blocked = travel > stop[None]  # NaN compares False
+        blocked = table_blocked(travel, rays, floor, tip_radius)
         travel = np.where(blocked, np.nan, travel)
         cos_inc = np.where(blocked, np.nan, cos_inc)
     return travel, cos_inc
 
 
+def table_blocked(travel: np.ndarray, rays: np.ndarray, floor: float, tip_radius: float):
+    """(..., C) whether touches at ``travel`` (..., C) m along rays (C, 6) are stopped by the
+    table top z = ``floor`` first: travel > s_f − :data:`TABLE_STOP_MARGIN` (NaN: False)."""
+    return travel > table_stop(rays, floor, tip_radius) - TABLE_STOP_MARGIN  # NaN compares False
+
+
 def table_stop(rays: np.ndarray, floor: float, tip_radius: float) -> np.ndarray:
-    """(C,) travel (m) along each ray (C, 6) at which the tip (radius r) meets the table top
-    z = z_f: s_f = (o_z − z_f − r) / (−d_z) for a descending ray (d_z < 0), +inf for the
-    others (they never reach it). The env's probe stops there with no contact (a miss)."""
-    d_z = rays[:, 5] / np.linalg.norm(rays[:, 3:], axis=1)  # unit direction's z
+    """(C,) travel (m) along each ray (C, 6) ``[origin, unit direction]`` at which the tip
+    (radius r) meets the table top z = z_f: s_f = (o_z − z_f − r) / (−d_z) for a descending ray
+    (d_z < 0), +inf for the others (they never reach it). The env's probe stops there with no
+    contact (a miss)."""
+    d_z = rays[:, 5]  # the unit direction's z
     height = rays[:, 2] - floor - tip_radius  # o_z − z_f − r
     descending = d_z < 0.0
     safe = np.where(descending, -d_z, 1.0)

@@ -32,18 +32,26 @@ from agents.touch_model import (
     SensorModel,
     Surface,
     contact_log_likelihood,
+    table_blocked,
     tip_travel,
     touch_log_likelihood,
 )
 
 
 def predicted_touches(
-    caster: RayCaster, surface: Surface, rays: np.ndarray, poses: np.ndarray, tip_radius: float
+    caster: RayCaster,
+    surface: Surface,
+    rays: np.ndarray,
+    poses: np.ndarray,
+    tip_radius: float,
+    floor: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The noise-free touch of each of J poses on each of C rays (module docstring).
 
     Args:
         rays: (C, 6) ``[origin world m, unit direction]``. poses: (J, 4, 4). tip_radius: r (m).
+        floor: the table top's z (world m; None: no table): a touch the table stops first
+            (:func:`agents.touch_model.table_blocked`) is a miss, as in the likelihood.
 
     Returns:
         contact (J, C) bool, points (J, C, 3) world m (0 for a miss), normals (J, C, 3) world
@@ -65,6 +73,11 @@ def predicted_touches(
     tau = s - tip_radius / np.maximum(cos_inc[j, c], MIN_TIP_COS)  # τ_j = s − r / cos θ
     points[j, c] = o + tau[:, None] * d - tip_radius * n  # c_j − r n_j
     normals[j, c] = n
+    if floor is not None:  # the table stops the tip first: a miss
+        stopped = np.zeros((J, C), dtype=bool)
+        stopped[j, c] = table_blocked(tau, rays[c], floor, tip_radius)  # per hit h: ray c_h
+        contact &= ~stopped
+        points[stopped], normals[stopped] = 0.0, 0.0
     return contact, points, normals
 
 
@@ -115,7 +128,8 @@ def predicted_log_likelihood(
     predicts on ray c of ``rays`` (C, 6) (:func:`predicted_touches`), scored by every pose k with
     the update's likelihood; ``normals`` and ``grid`` as in :func:`update_information`."""
     J, C = len(poses), len(rays)
-    contact, points, n_pred = predicted_touches(caster, surface, rays, poses, sensor.tip_radius)
+    touch = predicted_touches(caster, surface, rays, poses, sensor.tip_radius, sensor.floor)
+    contact, points, n_pred = touch
     if grid is not None and not normals:
         return grid_log_likelihood(caster, grid, sensor, rays, contact, points, poses)
     if not normals:

@@ -12,7 +12,8 @@ import trimesh
 import envs  # noqa: F401  (registers TactilePose-v0)
 from agents import make_agent
 from agents.geometry import RayCaster
-from agents.touch_model import SensorModel, table_stop, tip_travel, touch_log_likelihood
+from agents.touch_model import SensorModel, Surface, table_stop, tip_travel, touch_log_likelihood
+from agents.update_information import predicted_touches
 from tiqf.quaternion import pose_to_matrix
 
 R = 0.004  # m, the tip radius
@@ -50,6 +51,15 @@ def test_a_touch_beyond_the_table_stop_is_a_predicted_miss():
     assert free[0, 0] > table_stop(rays, FLOOR, R)[0]  # ... the low one past the table stop
     assert np.isnan(table[0, 0]) and np.isnan(cos[0, 0])  # with it, a miss
     assert table[0, 1] == pytest.approx(free[0, 1]) == pytest.approx(0.3 - 0.04 - R)
+
+
+def test_the_planners_predicted_touch_is_stopped_by_the_table_too():
+    caster, surface, rays = RayCaster(MESH), Surface(MESH), np.stack([LOW, TOP])
+    free, points, normals = predicted_touches(caster, surface, rays, ON_TABLE[None], R)
+    table, t_points, t_normals = predicted_touches(caster, surface, rays, ON_TABLE[None], R, FLOOR)
+    assert free.tolist() == [[True, True]] and table.tolist() == [[False, True]]
+    assert np.all(t_points[0, 0] == 0.0) and np.all(t_normals[0, 0] == 0.0)  # a miss's zeros
+    np.testing.assert_array_equal(t_points[0, 1], points[0, 1])  # the top face's touch kept
 
 
 def test_a_miss_the_table_explains_costs_the_pose_nothing():
